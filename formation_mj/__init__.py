@@ -1,0 +1,31 @@
+"""formation-mj: a MuJoCo testbed for decentralized formation control of surface vessels."""
+
+from formation_mj.controller import ControllerSingularity, FollowerController, Gains
+from formation_mj.reference import ReferenceOptions, ReferenceSingularity
+from formation_mj.scene import Scene, SceneError, load_scene
+from formation_mj.simulation import RunResult, Trajectory, run
+from formation_mj.topology import Link, Topology, TopologyError
+from formation_mj.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
+
+__all__ = [
+    "ControllerSingularity",
+    "FollowerController",
+    "Gains",
+    "Inertia",
+    "LinearDamping",
+    "Link",
+    "ParameterError",
+    "PowerDamping",
+    "ReferenceOptions",
+    "ReferenceSingularity",
+    "RunResult",
+    "Scene",
+    "SceneError",
+    "Topology",
+    "TopologyError",
+    "Trajectory",
+    "VesselModel",
+    "load_scene",
+    "run",
+]
+__version__ = "0.1.0"

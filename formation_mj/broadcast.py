@@ -1,0 +1,71 @@
+"""What each vessel broadcasts to the followers that listen to it.
+
+A vessel knows its own heading (compass), body velocity (log and gyro), its nominal
+model and the input it has just commanded; it never knows its global position. At each
+control instant it sends its heading and the world-frame velocity, acceleration and
+jerk of its own motion. Acceleration and jerk are those of its *nominal* model with the
+commanded input held (zero-order hold), which is exactly how the input is applied until
+the next control instant: for an undisturbed plant they are the true derivatives just
+after the instant. Disturbances are unknown to the vessel and so are not in the message.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from formation_mj.vessel import VesselModel, body_acceleration, body_acceleration_jacobian, rotation
+
+__all__ = ["Broadcast", "lift", "make_broadcast", "weighted_heading"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Broadcast:
+    """One vessel's message at one control instant.
+
+    Attributes:
+        heading: theta_j, rad (continuous, not wrapped).
+        velocity: world-frame velocity p_dot_j, m/s, shape (2,).
+        acceleration: world-frame acceleration, m/s^2, shape (2,).
+        jerk: world-frame jerk, m/s^3, shape (2,).
+    """
+
+    heading: float
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+
+def make_broadcast(model: VesselModel, heading: float, v: np.ndarray, tau: np.ndarray) -> Broadcast:
+    """The message of a vessel with body velocity ``v`` (3,) and held input ``tau`` (2,)."""
+    vx, vy, w = v
+    vdot = body_acceleration(model, v)
+    vdot[0] += tau[0]
+    vdot[2] += tau[1]
+    vddot = body_acceleration_jacobian(model, v) @ vdot  # tau is constant while held
+    a_body = np.array([vdot[0] - w * vy, vdot[1] + w * vx])
+    a_body_dot = np.array(
+        [vddot[0] - vdot[2] * vy - w * vdot[1], vddot[1] + vdot[2] * vx + w * vdot[0]]
+    )
+    r = rotation(heading)
+    return Broadcast(
+        heading=float(heading),
+        velocity=r @ np.array([vx, vy]),
+        acceleration=r @ a_body,
+        jerk=r @ (a_body_dot + w * np.array([-a_body[1], a_body[0]])),
+    )
+
+
+def weighted_heading(weights: list[float], headings: list[float], near: float) -> float:
+    """Weighted circular mean of headings, lifted to within pi of ``near``, rad."""
+    s = sum(w * math.sin(h) for w, h in zip(weights, headings))
+    c = sum(w * math.cos(h) for w, h in zip(weights, headings))
+    mean = math.atan2(s, c) if (s or c) else near
+    return lift(mean, near)
+
+
+def lift(angle: float, near: float) -> float:
+    """``angle + 2*pi*k`` closest to ``near``, rad."""
+    return near + math.remainder(angle - near, 2.0 * math.pi)

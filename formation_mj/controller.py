@@ -1,0 +1,173 @@
+"""Decentralised follower controller (Section III): (14), (18), (19), (21), (22), (23).
+
+One ``FollowerController`` per follower. Its inputs are the follower's own heading and
+body velocity, the relative positions of its neighbours and their broadcasts: it has no
+way to read its global position. The error coordinates are computed directly from (14)
+for a general diagonal Lambda (``J Lambda != Lambda J`` when lambda1 != lambda2), with
+``g = J(theta) Lambda_xy (p_dot - p_bar_dot)`` taking the place of the paper's
+``lambda1 [...]`` and ``lambda2 [...]`` brackets in (18) and (21). (21) is used with the
+derivatives ``vx_bar_dot``, ``vy_bar_dot`` (its typo, MATH-NOTES).
+
+(23) divides by z3. ``Gains.epsilon = 0`` is the literal law, which raises
+``ControllerSingularity`` instead of producing inf/NaN when z3 == 0; ``epsilon > 0``
+uses ``Psi * z2 * z3 / (z3^2 + epsilon^2)``, equal to the literal term for
+``|z3| >> epsilon`` and bounded by ``|Psi z2| / (2 epsilon)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from formation_mj.broadcast import Broadcast, make_broadcast
+from formation_mj.reference import Reference, ReferenceGenerator, ReferenceOptions
+from formation_mj.topology import Link
+from formation_mj.vessel import ParameterError, VesselModel, body_acceleration
+
+__all__ = ["Gains", "ControlOutput", "ControllerSingularity", "FollowerController", "error_terms"]
+
+
+class ControllerSingularity(ArithmeticError):
+    """The literal law (23) would divide by z3 == 0."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Gains:
+    """Gains of (14), (22), (23) (Section IV: lambda = 2, k1 = 3, k2 = k3 = 1)."""
+
+    lambda1: float = 2.0  # 1/s
+    lambda2: float = 2.0  # 1/s
+    lambda3: float = 2.0  # 1/s
+    k1: float = 3.0  # 1/s
+    k2: float = 1.0  # rad^2/m^2 (V = (z1^2 + z2^2 + z3^2/k2)/2 has units m^2/s^2)
+    k3: float = 1.0  # 1/s
+    epsilon: float = 0.0  # regularisation of 1/z3 in (23), rad/s; 0 is the literal law
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ParameterError(f"{field.name} must be a finite number, got {value!r}")
+            if field.name == "epsilon":
+                if value < 0:
+                    raise ParameterError(f"epsilon must be >= 0, got {value!r}")
+            elif value <= 0:
+                raise ParameterError(f"{field.name} must be positive, got {value!r}")
+
+    @property
+    def satisfies_theorem_1(self) -> bool:
+        """Theorem 1's gain condition k1 >= k3 / k2."""
+        return self.k1 >= self.k3 / self.k2
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlOutput:
+    """What one follower computed at one control instant.
+
+    Attributes:
+        tau: scaled inputs (tau1 m/s^2, tau2 rad/s^2), shape (2,).
+        z: formation error (z1, z2 m/s; z3 rad/s), shape (3,).
+        psi: Psi of (21), m/s^2.
+        u: (u1 m/s^2, u2 rad/s^2) of (22)-(23), shape (2,).
+        error: q_i - q_bar_i (m, m, rad), shape (3,).
+        reference: the reference used.
+        broadcast: the follower's own message for this instant.
+    """
+
+    tau: np.ndarray
+    z: np.ndarray
+    psi: float
+    u: np.ndarray
+    error: np.ndarray
+    reference: Reference
+    broadcast: Broadcast
+
+
+def error_terms(
+    model: VesselModel, gains: Gains, heading: float, v: np.ndarray, ref: Reference
+) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """z (14), Psi (21) and the feedback-transformation offsets of (18)-(19).
+
+    Returns:
+        ``(z (3,), psi, f (3,), drift (2,))`` where ``tau = u + drift`` is (18)-(19):
+        ``drift = (omega vy + c A + s B - g1 - f_x, omega_bar_dot - lambda3 (omega - omega_bar) - f_omega)``.
+    """
+    vx, vy, w = v
+    cos_t, sin_t = math.cos(heading), math.sin(heading)
+    p_dot = np.array([cos_t * vx - sin_t * vy, sin_t * vx + cos_t * vy])
+    dv = p_dot - ref.world_velocity
+    lam = np.array([gains.lambda1, gains.lambda2])
+    rt = np.array([[cos_t, sin_t], [-sin_t, cos_t]])  # J(theta), world -> body
+    e_theta = heading - ref.heading
+    z_xy = rt @ (dv + lam * ref.position_error)
+    z3 = w - ref.omega + gains.lambda3 * e_theta
+    g = rt @ (lam * dv)
+    c, s = math.cos(e_theta), math.sin(e_theta)
+    (vxb, vyb), wb = ref.velocity, ref.omega
+    a = ref.velocity_rate[0] - wb * vyb
+    b = ref.velocity_rate[1] + wb * vxb
+    f = body_acceleration(model, v)
+    psi = w * vx + s * a - c * b + g[1] + f[1]
+    drift = np.array(
+        [w * vy + c * a + s * b - g[0] - f[0], ref.omega_rate - gains.lambda3 * (w - wb) - f[2]]
+    )
+    return np.array([z_xy[0], z_xy[1], z3]), psi, f, drift
+
+
+class FollowerController:
+    """The controller on board one follower."""
+
+    def __init__(
+        self,
+        model: VesselModel,
+        links: tuple[Link, ...],
+        gains: Gains,
+        reference_options: ReferenceOptions,
+        period: float,
+    ):
+        self.model = model
+        self.gains = gains
+        self.period = period  # control period, s
+        self.reference = ReferenceGenerator(model, links, reference_options)
+
+    def step(
+        self,
+        heading: float,
+        v: np.ndarray,
+        relative_positions: np.ndarray,
+        messages: list[Broadcast],
+    ) -> ControlOutput:
+        """Compute the held input for the next control period.
+
+        Args:
+            heading: own theta_i, rad.
+            v: own body velocity (vx, vy, omega), shape (3,).
+            relative_positions: p_j - p_i per link, m, shape (n_links, 2).
+            messages: neighbours' broadcasts in link order.
+
+        Raises:
+            ControllerSingularity: literal law with z3 == 0 and Psi*z2 != 0.
+        """
+        ref = self.reference.update(heading, relative_positions, messages)
+        z, psi, _, drift = error_terms(self.model, self.gains, heading, v, ref)
+        u = np.array([-self.gains.k1 * z[0], self.yaw_feedback(z, psi)])
+        tau = u + drift
+        self.reference.advance(self.period)
+        error = np.array([ref.position_error[0], ref.position_error[1], heading - ref.heading])
+        return ControlOutput(tau, z, psi, u, error, ref, make_broadcast(self.model, heading, v, tau))
+
+    def yaw_feedback(self, z: np.ndarray, psi: float) -> float:
+        """u2 of (23), literal (epsilon = 0) or regularised, rad/s^2."""
+        g = self.gains
+        cross = psi * z[1]
+        if g.epsilon == 0.0:
+            if z[2] == 0.0:
+                if cross == 0.0:
+                    return 0.0
+                raise ControllerSingularity(
+                    f"literal law (23) divides by z3 = 0 with Psi*z2 = {cross:.3g} (set epsilon > 0)"
+                )
+            return -g.k3 * z[2] - g.k2 * cross / z[2]
+        return -g.k3 * z[2] - g.k2 * cross * z[2] / (z[2] ** 2 + g.epsilon**2)

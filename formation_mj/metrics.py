@@ -1,0 +1,70 @@
+"""Summary metrics of a run: settle times, final errors, peak inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from formation_mj.simulation import RunResult
+
+__all__ = ["settle_time", "summarize"]
+
+
+def settle_time(time: np.ndarray, error: np.ndarray, threshold: float) -> float | None:
+    """First time after which ``error`` stays below ``threshold`` to the end, s.
+
+    None if the last sample is not below the threshold.
+    """
+    above = np.nonzero(~(error < threshold))[0]
+    if not len(above):
+        return float(time[0])
+    if above[-1] == len(error) - 1:
+        return None
+    return float(time[above[-1] + 1])
+
+
+def summarize(result: RunResult) -> dict:
+    """The ``summary.json`` contents of a run (see README, "Outputs")."""
+    scene, traj = result.scene, result.trajectory
+    sim = scene.simulation
+    applied = traj.inputs[:-1] if len(traj.time) > 1 else traj.inputs
+    followers = {}
+    for i, name in enumerate(traj.followers):
+        j = traj.names.index(name)
+        err = traj.formation_error[:, i]
+        model = scene.models[j]
+        settle = None if result.diverged else settle_time(traj.time, err, sim.settle_threshold)
+        tau1 = float(np.nanmax(np.abs(applied[:, j, 0]))) if len(applied) else None
+        tau2 = float(np.nanmax(np.abs(applied[:, j, 1]))) if len(applied) else None
+        followers[name] = {
+            "settle_time_s": settle,
+            "final_position_error_m": float(err[-1]),
+            "final_heading_error_rad": float(traj.errors[-1, i, 2]),
+            "peak_abs_tau1": tau1,
+            "peak_abs_tau2": tau2,
+            "peak_surge_force_n": None if tau1 is None else tau1 * model.inertia.m11,
+            "peak_yaw_moment_nm": None if tau2 is None else tau2 * model.inertia.m33,
+            "low_speed_active_s": float(np.count_nonzero(traj.low_speed[:, i]) * sim.control_period),
+        }
+    settles = [f["settle_time_s"] for f in followers.values()]
+    simulated = float(traj.time[-1])
+    return {
+        "scene": scene.name,
+        "scene_file": scene.path,
+        "plant": result.plant,
+        "integrator": sim.integrator,
+        "physics_step_s": sim.physics_step,
+        "control_period_s": sim.control_period,
+        "epsilon": scene.gains.epsilon,
+        "low_speed": scene.reference.low_speed,
+        "speed_scale_m_s": scene.reference.speed_scale,
+        "theorem_1_gain_condition": scene.gains.satisfies_theorem_1,
+        "duration_s": sim.duration,
+        "simulated_s": simulated,
+        "wall_time_s": result.wall_time,
+        "real_time_factor": simulated / result.wall_time if result.wall_time > 0 else None,
+        "diverged": result.diverged,
+        "divergence_reason": result.reason or None,
+        "settle_threshold_m": sim.settle_threshold,
+        "formation_settle_time_s": None if any(s is None for s in settles) else max(settles),
+        "followers": followers,
+    }

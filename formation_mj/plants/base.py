@@ -1,0 +1,41 @@
+"""The interface every plant implements, so the controller never knows which one it drives."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+__all__ = ["Plant", "PlantDiverged"]
+
+
+class PlantDiverged(RuntimeError):
+    """The plant's state became non-finite or the engine reported a problem."""
+
+
+class Plant(Protocol):
+    """A simulated fleet driven with zero-order-hold inputs.
+
+    Plants are context managers: ``__enter__`` installs whatever process-global hooks
+    they need (MuJoCo callbacks) and ``__exit__`` restores them, even on error.
+    """
+
+    name: str
+
+    @property
+    def time(self) -> float:
+        """Simulation time, s."""
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Poses q (N, 3) (m, m, rad) and body velocities v (N, 3) (m/s, m/s, rad/s)."""
+
+    def advance(self, tau: np.ndarray, duration: float) -> None:
+        """Hold scaled inputs ``tau`` (N, 2) for ``duration`` s.
+
+        Raises:
+            PlantDiverged: the state became non-finite.
+        """
+
+    def __enter__(self) -> "Plant": ...
+
+    def __exit__(self, *exc) -> None: ...

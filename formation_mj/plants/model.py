@@ -1,0 +1,123 @@
+"""The independent numpy/scipy plant: the network's ODEs (1a)-(1b) integrated directly.
+
+The state is kept in MuJoCo's generalized coordinates for a planar vessel (slide x,
+slide y, hinge yaw): ``q = (x, y, theta)`` and ``q_dot`` in the world frame. The right-hand
+side converts to the body frame, applies (1b) and converts back, so fixed-step RK4 here
+takes the same steps in the same variables as MuJoCo's RK4 integrator, and the two
+plants can be compared to round-off. ``integrator = "adaptive"`` instead integrates each
+control period with scipy's DOP853 to the scene's tolerances.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from formation_mj.disturbances import DisturbanceField
+from formation_mj.plants.base import PlantDiverged
+from formation_mj.vessel import VesselModel, body_acceleration, coefficients
+
+__all__ = ["ModelPlant", "fleet_rhs"]
+
+
+def fleet_rhs(coeffs, q, qdot, tau, delta):
+    """Generalized acceleration of every vessel, shape (N, 3).
+
+    Args:
+        coeffs: ``(m, d, alpha)`` arrays of shape (N, 3) (``vessel.coefficients``).
+        q, qdot: poses and world-frame velocities, shape (N, 3).
+        tau: scaled inputs, shape (N, 2).
+        delta: disturbance accelerations (body frame), shape (N, 3).
+    """
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    vx = c * qdot[:, 0] + s * qdot[:, 1]
+    vy = -s * qdot[:, 0] + c * qdot[:, 1]
+    w = qdot[:, 2]
+    v = np.stack([vx, vy, w], axis=1)
+    vdot = body_acceleration(coeffs, v) + delta
+    vdot[:, 0] += tau[:, 0]
+    vdot[:, 2] += tau[:, 1]
+    ax = vdot[:, 0] - w * vy
+    ay = vdot[:, 1] + w * vx
+    return np.stack([c * ax - s * ay, s * ax + c * ay, vdot[:, 2]], axis=1)
+
+
+class ModelPlant:
+    """Fleet ODE plant with fixed-step RK4 or adaptive DOP853."""
+
+    name = "model"
+
+    def __init__(
+        self,
+        models: tuple[VesselModel, ...],
+        q0: np.ndarray,
+        v0: np.ndarray,
+        disturbances: DisturbanceField,
+        *,
+        integrator: str = "rk4",
+        step: float = 0.005,
+        rtol: float = 1e-10,
+        atol: float = 1e-12,
+    ):
+        self.coeffs = coefficients(list(models))
+        self.disturbances = disturbances
+        self.integrator = integrator
+        self.step = step  # RK4 step, s
+        self.rtol, self.atol = rtol, atol
+        self.n = len(models)
+        q0 = np.asarray(q0, dtype=float)
+        c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
+        v0 = np.asarray(v0, dtype=float)
+        qdot0 = np.stack([c * v0[:, 0] - s * v0[:, 1], s * v0[:, 0] + c * v0[:, 1], v0[:, 2]], axis=1)
+        self._x = np.concatenate([q0, qdot0])  # (2N, 3): q rows then q_dot rows
+        self._time = 0.0
+
+    def __enter__(self) -> "ModelPlant":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+    @property
+    def time(self) -> float:
+        return self._time
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        q, qdot = self._x[: self.n], self._x[self.n :]
+        c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+        v = np.stack([c * qdot[:, 0] + s * qdot[:, 1], -s * qdot[:, 0] + c * qdot[:, 1], qdot[:, 2]], axis=1)
+        return q.copy(), v
+
+    def _f(self, t: float, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        q, qdot = x[: self.n], x[self.n :]
+        delta = self.disturbances(t)
+        return np.concatenate([qdot, fleet_rhs(self.coeffs, q, qdot, tau, delta)])
+
+    def advance(self, tau: np.ndarray, duration: float) -> None:
+        if self.integrator == "rk4":
+            steps = max(1, round(duration / self.step))
+            h = self.step
+            x, t = self._x, self._time
+            for _ in range(steps):
+                k1 = self._f(t, x, tau)
+                k2 = self._f(t + 0.5 * h, x + 0.5 * h * k1, tau)
+                k3 = self._f(t + 0.5 * h, x + 0.5 * h * k2, tau)
+                k4 = self._f(t + h, x + h * k3, tau)
+                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                t = self._time + (_ + 1) * h
+            self._x, self._time = x, t
+        else:
+            shape = self._x.shape
+            sol = solve_ivp(
+                lambda t, y: self._f(t, y.reshape(shape), tau).ravel(),
+                (self._time, self._time + duration),
+                self._x.ravel(),
+                method="DOP853",
+                rtol=self.rtol,
+                atol=self.atol,
+            )
+            if not sol.success:
+                raise PlantDiverged(f"scipy DOP853 failed at t = {sol.t[-1]:.3f} s: {sol.message}")
+            self._x, self._time = sol.y[:, -1].reshape(shape), self._time + duration
+        if not np.all(np.isfinite(self._x)):
+            raise PlantDiverged(f"non-finite state at t = {self._time:.3f} s")

@@ -1,0 +1,82 @@
+"""The paper's figures from a trajectory: Fig. 2 (paths) and Fig. 3 (configuration errors)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+from formation_mj.simulation import Trajectory  # noqa: E402
+from formation_mj.topology import Topology  # noqa: E402
+
+__all__ = ["plot_paths", "plot_errors", "vessel_colours"]
+
+HULL = np.array([[0.5, 0.0], [0.2, 0.18], [-0.5, 0.18], [-0.5, -0.18], [0.2, -0.18]])  # unit-length outline
+
+
+def vessel_colours(n: int) -> list[str]:
+    """One colour per vessel, leader first (matplotlib's tab10 cycle)."""
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    return [cycle[i % len(cycle)] for i in range(n)]
+
+
+def _hull(pose: np.ndarray, length: float) -> np.ndarray:
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    pts = HULL * length
+    return np.stack([pose[0] + c * pts[:, 0] - s * pts[:, 1], pose[1] + s * pts[:, 0] + c * pts[:, 1]], axis=1)
+
+
+def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: int = 6, title: str = "") -> None:
+    """Every vessel's path with the formation (hulls and links) at evenly spaced instants."""
+    fig, ax = plt.subplots(figsize=(8, 6), dpi=150)
+    colours = vessel_colours(len(traj.names))
+    xy = traj.poses[..., :2]
+    span = max(np.ptp(xy[..., 0]), np.ptp(xy[..., 1]), 1.0)
+    length = 0.04 * span
+    picks = np.unique(np.linspace(0, len(traj.time) - 1, snapshots).round().astype(int))
+    index = {name: i for i, name in enumerate(traj.names)}
+    for k in picks:
+        for link in topology.links:
+            a, b = xy[k, index[link.follower]], xy[k, index[link.neighbour]]
+            ax.plot([a[0], b[0]], [a[1], b[1]], color="0.55", lw=0.8, ls="--", zorder=1)
+        for i in range(len(traj.names)):
+            ax.add_patch(Polygon(_hull(traj.poses[k, i], length), closed=True, fc=colours[i], ec="k", lw=0.5, zorder=3))
+        top = xy[k, :, 1].max()
+        ax.annotate(f"t = {traj.time[k]:.0f} s", (xy[k, :, 0].mean(), top), textcoords="offset points",
+                    xytext=(0, 8), ha="center", fontsize=7, color="0.3")
+    for i, name in enumerate(traj.names):
+        role = "leader" if name == topology.leader else "follower"
+        ax.plot(xy[:, i, 0], xy[:, i, 1], color=colours[i], lw=1.3, label=f"{name} ({role})", zorder=2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+    ax.set_title(title or "Paths of the vessels in formation (hulls and links at equal intervals)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)
+
+
+def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
+    """Each follower's configuration errors x - x_bar, y - y_bar, theta - theta_bar over time."""
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6), dpi=150, sharex=True)
+    colours = vessel_colours(len(traj.names))
+    labels = ["$x_i - \\bar{x}_i$ (m)", "$y_i - \\bar{y}_i$ (m)", "$\\theta_i - \\bar{\\theta}_i$ (rad)"]
+    for row, ax in enumerate(axes):
+        for i, name in enumerate(traj.followers):
+            ax.plot(traj.time, traj.errors[:, i, row], color=colours[traj.names.index(name)], lw=1.2, label=name)
+        ax.axhline(0.0, color="0.5", lw=0.5)
+        ax.set_ylabel(labels[row])
+        ax.grid(True, lw=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("t (s)")
+    axes[0].set_title(title or "Configuration errors of the followers", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)

@@ -1,0 +1,187 @@
+"""On-board feasible reference generator of a follower (Section II-D, (8), (12), (13)).
+
+Inputs available on board follower ``i``: its own heading, the relative positions
+``p_j - p_i`` of its neighbours, and their broadcasts (``formation_mj.broadcast``).
+From these:
+
+* ``e_xy = p_i - p_bar_i = -sum_j w_ij (p_j - p_i + d_ij)`` (8), without global positions;
+* ``p_bar`` derivatives are the weighted broadcast velocity, acceleration and jerk;
+* ``theta_bar`` is the follower's own integrator state. With ``f_y^C = -eta*vx*omega``
+  (both paper models) (12) is algebraic in omega_bar (MATH-NOTES):
+  ``omega_bar = (f_y^D(vy_bar) - a_y) / ((eta - 1) * vx_bar)``,
+  ``vx_bar_dot = omega_bar*vy_bar + a_x``, ``vy_bar_dot = -omega_bar*vx_bar + a_y``,
+  and ``omega_bar_dot`` is its exact time derivative (uses the broadcast jerk).
+
+Low-speed treatment (``ReferenceOptions.low_speed``): ``"literal"`` divides by ``vx_bar``
+and raises ``ReferenceSingularity`` at zero; ``"regularized"`` replaces ``1/vx_bar`` by
+``vx_bar / (vx_bar^2 + sigma^2)``. It is reported *active* while the two differ by more
+than 1 % (``|vx_bar| < ~10 sigma``). The reference derivatives passed on to the
+controller are always the exact derivatives of the reference actually generated, so the
+reduced error dynamics (20) hold exactly either way; the regularisation only makes the
+reference momentarily infeasible for the vessel while it is active.
+
+``theta_bar`` is advanced between control instants by a second-order Taylor step
+``theta_bar += h*omega_bar + h^2/2*omega_bar_dot``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Literal
+
+import numpy as np
+
+from formation_mj.broadcast import Broadcast, lift, weighted_heading
+from formation_mj.topology import Link
+from formation_mj.vessel import ParameterError, VesselModel
+
+__all__ = ["ReferenceOptions", "Reference", "ReferenceGenerator", "ReferenceSingularity", "feasible_motion"]
+
+LOW_SPEED_ACTIVE_FRACTION = 0.01
+
+
+class ReferenceSingularity(ArithmeticError):
+    """The literal reference (12) divides by a zero reference surge speed."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceOptions:
+    """How the reference generator treats low speed and picks its initial heading."""
+
+    low_speed: Literal["literal", "regularized"] = "regularized"
+    speed_scale: float = 0.05  # sigma of the regularised division, m/s
+    initial_heading: Literal["neighbours", "own", "motion"] = "neighbours"
+
+    def __post_init__(self) -> None:
+        if self.low_speed not in ("literal", "regularized"):
+            raise ParameterError(f"low_speed must be 'literal' or 'regularized', got {self.low_speed!r}")
+        if self.initial_heading not in ("neighbours", "own", "motion"):
+            raise ParameterError(
+                f"initial_heading must be 'neighbours', 'own' or 'motion', got {self.initial_heading!r}"
+            )
+        if not (math.isfinite(self.speed_scale) and self.speed_scale > 0):
+            raise ParameterError(f"speed_scale must be positive and finite, got {self.speed_scale!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Reference:
+    """The reference of one follower at one instant.
+
+    Attributes:
+        position_error: e_xy = p_i - p_bar_i, world frame, m, shape (2,).
+        heading: theta_bar, rad.
+        velocity: (vx_bar, vy_bar), m/s, shape (2,) (13).
+        omega: omega_bar, rad/s.
+        velocity_rate: (vx_bar_dot, vy_bar_dot), m/s^2, shape (2,).
+        omega_rate: omega_bar_dot, rad/s^2.
+        world_velocity: p_bar_dot, m/s, shape (2,).
+        low_speed_active: whether the low-speed treatment changed omega_bar by > 1 %.
+    """
+
+    position_error: np.ndarray
+    heading: float
+    velocity: np.ndarray
+    omega: float
+    velocity_rate: np.ndarray
+    omega_rate: float
+    world_velocity: np.ndarray
+    low_speed_active: bool
+
+
+def feasible_motion(
+    model: VesselModel,
+    options: ReferenceOptions,
+    heading: float,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    jerk: np.ndarray,
+) -> tuple[np.ndarray, float, np.ndarray, float, bool]:
+    """Body-frame reference motion from theta_bar and the world-frame derivatives of p_bar.
+
+    Returns:
+        ``(v_bar (2,), omega_bar, v_bar_dot (2,), omega_bar_dot, low_speed_active)``.
+
+    Raises:
+        ReferenceSingularity: literal treatment and vx_bar == 0.
+    """
+    c, s = math.cos(heading), math.sin(heading)
+    vx = c * velocity[0] + s * velocity[1]
+    vy = -s * velocity[0] + c * velocity[1]
+    ax = c * acceleration[0] + s * acceleration[1]
+    ay = -s * acceleration[0] + c * acceleration[1]
+    jy = -s * jerk[0] + c * jerk[1]
+    sigma2 = options.speed_scale**2
+    if options.low_speed == "literal":
+        if vx == 0.0:
+            raise ReferenceSingularity(
+                "reference surge speed vx_bar is exactly zero: (12) has no solution for omega_bar "
+                "under the literal low-speed treatment (use low_speed = 'regularized')"
+            )
+        gain, gain_slope, active = 1.0 / vx, -1.0 / vx**2, False
+    else:
+        den = vx * vx + sigma2
+        gain, gain_slope = vx / den, (sigma2 - vx * vx) / den**2
+        active = sigma2 / den > LOW_SPEED_ACTIVE_FRACTION
+    k = 1.0 / (model.eta - 1.0)
+    numerator = model.sway_damping(vy) - ay
+    omega = k * numerator * gain
+    vx_dot = omega * vy + ax
+    vy_dot = -omega * vx + ay
+    numerator_dot = model.sway_damping_slope(vy) * vy_dot - (-omega * ax + jy)
+    omega_dot = k * (numerator_dot * gain + numerator * gain_slope * vx_dot)
+    return np.array([vx, vy]), omega, np.array([vx_dot, vy_dot]), omega_dot, active
+
+
+class ReferenceGenerator:
+    """Follower ``i``'s reference generator; holds theta_bar between control instants."""
+
+    def __init__(self, model: VesselModel, links: tuple[Link, ...], options: ReferenceOptions):
+        if model.eta == 1.0:
+            raise ParameterError("m11 == m22: (12) does not determine omega_bar (eta - 1 = 0)")
+        self.model = model
+        self.links = links
+        self.options = options
+        self._weights = np.array([link.weight for link in links])
+        self._offsets = np.array([link.offset for link in links], dtype=float)
+        self.heading: float | None = None  # theta_bar, rad; set on the first update
+        self._last: tuple[float, float] | None = None
+
+    def update(
+        self, own_heading: float, relative_positions: np.ndarray, messages: list[Broadcast]
+    ) -> Reference:
+        """The reference now.
+
+        Args:
+            own_heading: theta_i, rad.
+            relative_positions: p_j - p_i for each link, m, shape (n_links, 2).
+            messages: each neighbour's latest broadcast, in link order.
+        """
+        w = self._weights
+        error = -(w @ (relative_positions + self._offsets))
+        velocity = w @ np.array([m.velocity for m in messages])
+        acceleration = w @ np.array([m.acceleration for m in messages])
+        jerk = w @ np.array([m.jerk for m in messages])
+        if self.heading is None:
+            self.heading = self._initial_heading(own_heading, messages, velocity, acceleration)
+        v_bar, omega, v_dot, omega_dot, active = feasible_motion(
+            self.model, self.options, self.heading, velocity, acceleration, jerk
+        )
+        self._last = (omega, omega_dot)
+        return Reference(error, self.heading, v_bar, omega, v_dot, omega_dot, velocity, active)
+
+    def advance(self, h: float) -> None:
+        """Integrate theta_bar over one control period ``h`` (s) after an update."""
+        omega, omega_dot = self._last
+        self.heading += h * omega + 0.5 * h * h * omega_dot
+
+    def _initial_heading(self, own, messages, velocity, acceleration) -> float:
+        """theta_bar(0): the paper leaves it open (MATH-NOTES); see ReferenceOptions."""
+        choice = self.options.initial_heading
+        if choice == "own":
+            return own
+        if choice == "motion":
+            for vector, scale in ((velocity, self.options.speed_scale), (acceleration, 1e-9)):
+                if np.hypot(*vector) > scale:
+                    return lift(math.atan2(vector[1], vector[0]), own)
+        return weighted_heading(list(self._weights), [m.heading for m in messages], own)

@@ -1,0 +1,405 @@
+"""Scene files: TOML (read with the standard library) describing one formation run.
+
+Every key, its type and unit are listed in README.md ("Scene files"). Loading is strict:
+an unknown key, a wrong type, a missing required key, a non-finite number, an unknown
+vessel or an invalid topology raises ``SceneError`` whose message names the file, the
+key and the problem on one line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from formation_mj.controller import Gains
+from formation_mj.disturbances import DisturbanceSpec
+from formation_mj.leader import LeaderSchedule, Segment
+from formation_mj.reference import ReferenceOptions
+from formation_mj.topology import Link, Topology, TopologyError
+from formation_mj.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
+
+__all__ = ["Scene", "SceneError", "Simulation", "VesselSpec", "LeaderSpec", "load_scene", "parse_scene"]
+
+INTEGRATORS = ("rk4", "adaptive")
+
+
+class SceneError(ValueError):
+    """A scene file is unusable: ``file: key: problem``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Simulation:
+    """Durations, steps and integrator of a run."""
+
+    duration: float  # s
+    physics_step: float  # s
+    control_period: float  # s, a whole multiple of physics_step
+    integrator: str  # "rk4" or "adaptive" (model plant)
+    rtol: float  # adaptive relative tolerance
+    atol: float  # adaptive absolute tolerance
+    seed: int  # seeds the random disturbances
+    settle_threshold: float  # formation error below which a follower counts as settled, m
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return round(self.control_period / self.physics_step)
+
+    @property
+    def control_steps(self) -> int:
+        return round(self.duration / self.control_period)
+
+
+@dataclasses.dataclass(frozen=True)
+class VesselSpec:
+    """One vessel of the scene and its initial state."""
+
+    name: str
+    type_name: str
+    model: VesselModel
+    position: tuple[float, float]  # m
+    heading: float  # rad
+    velocity: tuple[float, float, float]  # body frame (m/s, m/s, rad/s)
+
+
+@dataclasses.dataclass(frozen=True)
+class LeaderSpec:
+    vessel: str
+    schedule: LeaderSchedule
+    autopilot_gain: float  # 1/s
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """A validated scene."""
+
+    path: str
+    name: str
+    description: str
+    simulation: Simulation
+    gains: Gains
+    reference: ReferenceOptions
+    vessels: tuple[VesselSpec, ...]
+    topology: Topology
+    leader: LeaderSpec
+    disturbances: tuple[DisturbanceSpec, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.vessels)
+
+    @property
+    def models(self) -> tuple[VesselModel, ...]:
+        return tuple(v.model for v in self.vessels)
+
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Initial poses q0 (N, 3) and body velocities v0 (N, 3)."""
+        q0 = np.array([[*v.position, v.heading] for v in self.vessels], dtype=float)
+        v0 = np.array([v.velocity for v in self.vessels], dtype=float)
+        return q0, v0
+
+
+class _Table:
+    """A TOML table being read; remembers its key path and which keys were used."""
+
+    def __init__(self, file: str, path: str, data: Any):
+        self.file, self.path = file, path
+        if not isinstance(data, dict):
+            raise self.error(f"must be a table, got {type(data).__name__}")
+        self.data = data
+        self.used: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def error(self, problem: str, name: str | None = None) -> SceneError:
+        where = self.key(name) if name else (self.path or "(top level)")
+        return SceneError(f"{self.file}: {where}: {problem}")
+
+    def get(self, name: str, kind: str, default: Any = dataclasses.MISSING) -> Any:
+        self.used.add(name)
+        if name not in self.data:
+            if default is dataclasses.MISSING:
+                raise self.error("required key is missing", name)
+            return default
+        return _check(self, name, self.data[name], kind)
+
+    def table(self, name: str, *, required: bool = True) -> "_Table":
+        self.used.add(name)
+        if name not in self.data:
+            if required:
+                raise self.error("required table is missing", name)
+            return _Table(self.file, self.key(name), {})
+        return _Table(self.file, self.key(name), self.data[name])
+
+    def tables(self, name: str, *, required: bool = True) -> list["_Table"]:
+        self.used.add(name)
+        items = self.data.get(name)
+        if items is None:
+            if required:
+                raise self.error("required array of tables is missing", name)
+            return []
+        if not isinstance(items, list):
+            raise self.error(f"must be an array of tables ([[{self.key(name)}]])", name)
+        return [_Table(self.file, f"{self.key(name)}[{k}]", item) for k, item in enumerate(items)]
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise self.error("unknown key", unknown[0])
+
+
+def _check(table: _Table, name: str, value: Any, kind: str) -> Any:
+    def bad(expected: str) -> SceneError:
+        return table.error(f"expected {expected}, got {value!r} ({type(value).__name__})", name)
+
+    if kind == "str":
+        if not isinstance(value, str):
+            raise bad("a string")
+        return value
+    if kind == "int":
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise bad("an integer")
+        return value
+    if kind == "float":
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise bad("a number")
+        if not math.isfinite(value):
+            raise table.error(f"must be finite, got {value!r}", name)
+        return float(value)
+    if kind.startswith("vec"):
+        n = int(kind[3:])
+        if not isinstance(value, list) or len(value) != n:
+            raise bad(f"an array of {n} numbers")
+        for x in value:
+            if not isinstance(x, (int, float)) or isinstance(x, bool):
+                raise bad(f"an array of {n} numbers")
+            if not math.isfinite(x):
+                raise table.error(f"must be finite, got {value!r}", name)
+        return tuple(float(x) for x in value)
+    raise AssertionError(kind)
+
+
+def _build(table: _Table, name: str | None, factory, *args):
+    """Call a validating constructor; report its ParameterError against the table."""
+    try:
+        return factory(*args)
+    except (ParameterError, TopologyError) as exc:
+        message = str(exc)
+        first, _, rest = message.partition(" ")
+        keys = [k for k in table.data if k == first or k.startswith(first + "_")]
+        if name is None and keys:
+            raise table.error(rest, keys[0]) from None
+        raise table.error(message, name) from None
+
+
+def _positive(table: _Table, name: str, kind: str = "float", default: Any = dataclasses.MISSING) -> float:
+    value = table.get(name, kind, default)
+    if not value > 0:
+        raise table.error(f"must be positive, got {value!r}", name)
+    return value
+
+
+def _simulation(top: _Table) -> Simulation:
+    t = top.table("simulation")
+    sim = Simulation(
+        duration=_positive(t, "duration_s"),
+        physics_step=_positive(t, "physics_step_s"),
+        control_period=_positive(t, "control_period_s"),
+        integrator=t.get("integrator", "str", "rk4"),
+        rtol=_positive(t, "rtol", default=1e-10),
+        atol=_positive(t, "atol", default=1e-12),
+        seed=t.get("seed", "int", 0),
+        settle_threshold=_positive(t, "settle_threshold_m", default=0.05),
+    )
+    t.finish()
+    if sim.integrator not in INTEGRATORS:
+        raise t.error(f"must be one of {', '.join(INTEGRATORS)}, got {sim.integrator!r}", "integrator")
+    ratio = sim.control_period / sim.physics_step
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise t.error(
+            f"control period {sim.control_period} s is not a whole multiple of physics_step_s = {sim.physics_step} s",
+            "control_period_s",
+        )
+    return sim
+
+
+def _vessel_types(top: _Table) -> dict[str, VesselModel]:
+    types = top.table("vessel_types")
+    out = {}
+    for name in list(types.data):
+        t = types.table(name)
+        damping = t.get("damping", "str")
+        inertia = _build(t, None, Inertia, *(t.get(k, "float") for k in ("m11", "m22", "m33")))
+        d = [t.get(k, "float") for k in ("d11", "d22", "d33")]
+        if damping == "linear":
+            damp = _build(t, None, LinearDamping, *d)
+        elif damping == "power":
+            damp = _build(t, None, PowerDamping, *d, *(t.get(k, "float") for k in ("alpha11", "alpha22", "alpha33")))
+        else:
+            raise t.error(f"must be 'linear' or 'power', got {damping!r}", "damping")
+        t.finish()
+        out[name] = _build(t, None, VesselModel, inertia, damp)
+    if not out:
+        raise types.error("at least one vessel type is required")
+    return out
+
+
+def _vessels(top: _Table, types: dict[str, VesselModel]) -> tuple[VesselSpec, ...]:
+    specs = []
+    for t in top.tables("vessels"):
+        name = t.get("name", "str")
+        type_name = t.get("type", "str")
+        if type_name not in types:
+            raise t.error(f"unknown vessel type {type_name!r} (known: {', '.join(sorted(types))})", "type")
+        if name in {s.name for s in specs}:
+            raise t.error(f"duplicate vessel name {name!r}", "name")
+        specs.append(
+            VesselSpec(
+                name=name,
+                type_name=type_name,
+                model=types[type_name],
+                position=t.get("position_m", "vec2"),
+                heading=math.radians(t.get("heading_deg", "float")),
+                velocity=t.get("velocity", "vec3", (0.0, 0.0, 0.0)),
+            )
+        )
+        t.finish()
+    if len(specs) < 2:
+        raise top.error("a scene needs a leader and at least one follower", "vessels")
+    return tuple(specs)
+
+
+def _leader(top: _Table, names: set[str]) -> LeaderSpec:
+    t = top.table("leader")
+    vessel = t.get("vessel", "str")
+    if vessel not in names:
+        raise t.error(f"unknown vessel {vessel!r}", "vessel")
+    segments = []
+    for s in t.tables("segments"):
+        segments.append(
+            Segment(
+                duration=_positive(s, "duration_s"),
+                surge_speed=s.get("surge_speed_m_s", "float"),
+                yaw_rate=math.radians(s.get("yaw_rate_deg_s", "float")),
+            )
+        )
+        s.finish()
+    transition = _positive(t, "transition_s")
+    gain = _positive(t, "autopilot_gain_per_s")
+    t.finish()
+    schedule = _build(t, "segments", LeaderSchedule, tuple(segments), transition)
+    return LeaderSpec(vessel, schedule, gain)
+
+
+def _topology(top: _Table, names: tuple[str, ...], leader: str) -> Topology:
+    links = []
+    for t in top.tables("links"):
+        link = Link(t.get("follower", "str"), t.get("neighbour", "str"), t.get("weight", "float"), t.get("offset_m", "vec2"))
+        for role in ("follower", "neighbour"):
+            if getattr(link, role) not in names:
+                raise t.error(f"unknown vessel {getattr(link, role)!r}", role)
+        t.finish()
+        links.append(link)
+    ordered = (leader,) + tuple(n for n in names if n != leader)
+    return _build(top, "links", Topology, ordered, leader, tuple(links))
+
+
+def _disturbances(top: _Table, names: set[str]) -> tuple[DisturbanceSpec, ...]:
+    out = []
+    for t in top.tables("disturbances", required=False):
+        vessel = t.get("vessel", "str")
+        if vessel not in names:
+            raise t.error(f"unknown vessel {vessel!r}", "vessel")
+        kind = t.get("kind", "str")
+        spec = _build(
+            t,
+            None,
+            DisturbanceSpec,
+            vessel,
+            t.get("axis", "str"),
+            kind,
+            t.get("bound", "float"),
+            t.get("frequency_hz", "float", 0.0),
+            math.radians(t.get("phase_deg", "float", 0.0)),
+        )
+        t.finish()
+        out.append(spec)
+    return tuple(out)
+
+
+def parse_scene(data: dict, file: str) -> Scene:
+    """Validate a parsed TOML document; ``file`` is used in error messages."""
+    top = _Table(file, "", data)
+    name = top.get("name", "str")
+    description = top.get("description", "str", "")
+    simulation = _simulation(top)
+    c = top.table("controller")
+    gains = _build(
+        c,
+        None,
+        Gains,
+        *(c.get(k, "float") for k in ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon")),
+    )
+    c.finish()
+    r = top.table("reference")
+    reference = _build(
+        r,
+        None,
+        ReferenceOptions,
+        r.get("low_speed", "str"),
+        r.get("speed_scale_m_s", "float"),
+        r.get("initial_heading", "str"),
+    )
+    r.finish()
+    types = _vessel_types(top)
+    vessels = _vessels(top, types)
+    names = tuple(v.name for v in vessels)
+    leader = _leader(top, set(names))
+    topology = _topology(top, names, leader.vessel)
+    disturbances = _disturbances(top, set(names))
+    top.finish()
+    # Leader first, as Topology.vessels orders them.
+    vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
+    return Scene(file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances)
+
+
+def _override(data: dict, assignment: str, file: str) -> None:
+    key, sep, literal = assignment.partition("=")
+    if not sep or not key.strip():
+        raise SceneError(f"{file}: --set {assignment!r}: expected KEY=VALUE (e.g. controller.epsilon=1e-5)")
+    try:
+        value = tomllib.loads(f"v = {literal.strip()}")["v"]
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{file}: --set {key}: value is not a TOML literal ({exc})") from None
+    *parents, leaf = key.strip().split(".")
+    node = data
+    for part in parents:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise SceneError(f"{file}: --set {key}: {part} is not a table")
+    node[leaf] = value
+
+
+def load_scene(path: str | Path, overrides: tuple[str, ...] = ()) -> Scene:
+    """Read and validate a scene file, applying ``--set KEY=VALUE`` overrides first.
+
+    Raises:
+        SceneError: one line naming the file, the key and the problem.
+    """
+    file = str(path)
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as exc:
+        raise SceneError(f"{file}: cannot read: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{file}: not valid TOML: {exc}") from None
+    for assignment in overrides:
+        _override(data, assignment, file)
+    return parse_scene(data, file)

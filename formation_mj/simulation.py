@@ -1,0 +1,179 @@
+"""The closed loop: sample the plant, run every controller, hold the inputs, record."""
+
+from __future__ import annotations
+
+import dataclasses
+import time as clock
+from collections.abc import Callable
+
+import numpy as np
+
+from formation_mj.controller import ControllerSingularity
+from formation_mj.disturbances import DisturbanceField
+from formation_mj.leader import LeaderAutopilot
+from formation_mj.network import NetworkController
+from formation_mj.plants.base import Plant, PlantDiverged
+from formation_mj.reference import ReferenceSingularity
+from formation_mj.scene import Scene
+
+__all__ = ["Trajectory", "RunResult", "network_controller", "make_plant", "run", "PLANTS"]
+
+PLANTS = ("model",)
+
+
+@dataclasses.dataclass(frozen=True)
+class Trajectory:
+    """Everything sampled at the control instants ``t_k = k * control_period``.
+
+    ``K`` samples (the last one at the end of the run, or where it stopped), ``N``
+    vessels in scene order (leader first), ``F`` followers in ``followers`` order.
+
+    Attributes:
+        time: (K,) s.
+        poses: (K, N, 3) world-frame (x m, y m, theta rad).
+        velocities: (K, N, 3) body-frame (vx m/s, vy m/s, omega rad/s).
+        inputs: (K, N, 2) scaled inputs (tau1 m/s^2, tau2 rad/s^2) held from t_k.
+        z: (K, F, 3) formation error coordinates (14) (m/s, m/s, rad/s).
+        errors: (K, F, 3) configuration errors q_i - q_bar_i (m, m, rad).
+        references: (K, F, 3) reference poses q_bar_i (m, m, rad).
+        formation_error: (K, F) ||p_i - p_bar_i||, m.
+        psi: (K, F) Psi of (21), m/s^2.
+        low_speed: (K, F) whether the reference's low-speed treatment was active.
+    """
+
+    names: tuple[str, ...]
+    followers: tuple[str, ...]
+    time: np.ndarray
+    poses: np.ndarray
+    velocities: np.ndarray
+    inputs: np.ndarray
+    z: np.ndarray
+    errors: np.ndarray
+    references: np.ndarray
+    formation_error: np.ndarray
+    psi: np.ndarray
+    low_speed: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The fields as arrays, names included (for ``trajectory.npz``)."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out["names"] = np.array(self.names)
+        out["followers"] = np.array(self.followers)
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class RunResult:
+    scene: Scene
+    plant: str
+    trajectory: Trajectory
+    wall_time: float  # s
+    diverged: bool
+    reason: str  # why the run stopped early, "" if it did not
+
+
+def network_controller(scene: Scene) -> NetworkController:
+    """The scene's controllers, fresh (theta_bar not yet initialised)."""
+    models = dict(zip(scene.names, scene.models))
+    autopilot = LeaderAutopilot(models[scene.leader.vessel], scene.leader.schedule, scene.leader.autopilot_gain)
+    return NetworkController(
+        scene.names,
+        scene.models,
+        scene.topology,
+        autopilot,
+        scene.gains,
+        scene.reference,
+        scene.simulation.control_period,
+    )
+
+
+def make_plant(scene: Scene, plant: str) -> Plant:
+    """Build the named plant for a scene."""
+    q0, v0 = scene.initial_state()
+    field = DisturbanceField(scene.names, scene.disturbances, scene.simulation.seed)
+    sim = scene.simulation
+    if plant == "model":
+        from formation_mj.plants.model import ModelPlant
+
+        return ModelPlant(
+            scene.models, q0, v0, field, integrator=sim.integrator, step=sim.physics_step, rtol=sim.rtol, atol=sim.atol
+        )
+    raise ValueError(f"unknown plant {plant!r} (known: {', '.join(PLANTS)})")
+
+
+def run(
+    scene: Scene,
+    plant: str = "model",
+    *,
+    progress: Callable[[float, float], None] | None = None,
+) -> RunResult:
+    """Run a scene's closed loop on a plant.
+
+    Args:
+        scene: the validated scene.
+        plant: a name in PLANTS.
+        progress: called as ``progress(t, duration)`` about every 1 % of the run.
+
+    Returns:
+        The recorded trajectory; a run whose state or controller blows up stops there
+        with ``diverged=True`` and the reason.
+    """
+    sim = scene.simulation
+    controller = network_controller(scene)
+    steps = sim.control_steps
+    followers = scene.topology.order
+    n, f = len(scene.names), len(followers)
+    rec = {
+        "poses": np.full((steps + 1, n, 3), np.nan),
+        "velocities": np.full((steps + 1, n, 3), np.nan),
+        "inputs": np.full((steps + 1, n, 2), np.nan),
+        "z": np.full((steps + 1, f, 3), np.nan),
+        "errors": np.full((steps + 1, f, 3), np.nan),
+        "references": np.full((steps + 1, f, 3), np.nan),
+        "psi": np.full((steps + 1, f), np.nan),
+        "low_speed": np.zeros((steps + 1, f), dtype=bool),
+    }
+    diverged, reason, k = False, "", 0
+    report_every = max(1, steps // 100)
+    start = clock.perf_counter()
+    with make_plant(scene, plant) as engine:
+        for k in range(steps + 1):
+            t = k * sim.control_period
+            q, v = engine.state()
+            rec["poses"][k], rec["velocities"][k] = q, v
+            try:
+                out = controller.step(t, q, v)
+            except (ControllerSingularity, ReferenceSingularity) as exc:
+                diverged, reason = True, f"t = {t:.3f} s: {exc}"
+                break
+            rec["inputs"][k] = out.tau
+            for i, name in enumerate(followers):
+                o = out.followers[name]
+                rec["z"][k, i], rec["errors"][k, i], rec["psi"][k, i] = o.z, o.error, o.psi
+                rec["references"][k, i] = q[scene.names.index(name)] - o.error
+                rec["low_speed"][k, i] = o.reference.low_speed_active
+            if not np.all(np.isfinite(out.tau)):
+                diverged, reason = True, f"t = {t:.3f} s: non-finite control input"
+                break
+            if k == steps:
+                break
+            try:
+                engine.advance(out.tau, sim.control_period)
+            except PlantDiverged as exc:
+                diverged, reason = True, str(exc)
+                k += 1
+                break
+            if progress is not None and k % report_every == 0:
+                progress(t, sim.duration)
+    wall = clock.perf_counter() - start
+    kept = k + 1 if not diverged else max(k, 1)
+    rec = {key: value[:kept] for key, value in rec.items()}
+    times = np.arange(kept) * sim.control_period
+    trajectory = Trajectory(
+        names=scene.names,
+        followers=followers,
+        time=times,
+        formation_error=np.hypot(rec["errors"][..., 0], rec["errors"][..., 1]),
+        **rec,
+    )
+    return RunResult(scene, plant, trajectory, wall, diverged, reason)
