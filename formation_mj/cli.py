@@ -28,6 +28,10 @@ def _progress(t: float, duration: float) -> None:
     sys.stderr.flush()
 
 
+def _num(value: float | None, fmt: str, unit: str = "", missing: str = "n/a") -> str:
+    return missing if value is None else f"{value:{fmt}}{unit}"
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, tuple(args.set))
     out = Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-{args.plant}"
@@ -44,12 +48,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     output.write_npz(out / "trajectory.npz", result.trajectory.arrays())
     plots.plot_paths(result.trajectory, scene.topology, out / "paths.png", title=f"{scene.name}: paths ({args.plant} plant)")
     plots.plot_errors(result.trajectory, out / "errors.png", title=f"{scene.name}: configuration errors ({args.plant} plant)")
-    settle = summary["formation_settle_time_s"]
     print(f"wrote {out}/summary.json, trajectory.npz, paths.png, errors.png")
     print(
-        f"formation settle time: {'never' if settle is None else f'{settle:.2f} s'}; "
-        + "; ".join(f"{n}: final error {f['final_position_error_m']:.2e} m" for n, f in summary["followers"].items())
-        + f"; real-time factor {summary['real_time_factor']:.1f}"
+        f"formation settle time: {_num(summary['formation_settle_time_s'], '.2f', ' s', 'never')}; "
+        + "; ".join(f"{n}: final error {_num(f['final_position_error_m'], '.2e', ' m')}" for n, f in summary["followers"].items())
+        + f"; real-time factor {_num(summary['real_time_factor'], '.1f')}"
     )
     if result.diverged:
         print(f"formation-mj: run diverged: {result.reason} (results so far written to {out})", file=sys.stderr)

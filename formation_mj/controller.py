@@ -8,10 +8,18 @@ for a general diagonal Lambda (``J Lambda != Lambda J`` when lambda1 != lambda2)
 ``lambda1 [...]`` and ``lambda2 [...]`` brackets in (18) and (21). (21) is used with the
 derivatives ``vx_bar_dot``, ``vy_bar_dot`` (its typo, MATH-NOTES).
 
-(23) divides by z3. ``Gains.epsilon = 0`` is the literal law, which raises
-``ControllerSingularity`` instead of producing inf/NaN when z3 == 0; ``epsilon > 0``
-uses ``Psi * z2 * z3 / (z3^2 + epsilon^2)``, equal to the literal term for
-``|z3| >> epsilon`` and bounded by ``|Psi z2| / (2 epsilon)``.
+(23) divides by z3. The implemented term is
+
+    u2 = -k3 z3 - k2 z2 * Psi z3 / (z3^2 + epsilon^2 + (Psi / M)^2)
+
+with ``epsilon = Gains.epsilon`` (rad/s) and ``M = Gains.psi_ratio_bound`` (m/(rad s);
+0 means no bound). ``epsilon = 0, M = 0`` is the literal law, which raises
+``ControllerSingularity`` instead of producing inf/NaN when z3 == 0. ``epsilon > 0``
+bounds the term by ``k2 |Psi z2| / (2 epsilon)`` but switches the z2-z3 coupling off
+once ``|z3| << epsilon``, which leaves a steady position error (README, "Choosing
+epsilon"). ``M > 0`` instead bounds the *ratio* Psi/z3 by M/2: where
+``|Psi/z3| << M`` (the regime of Lemma 2, at any scale of z3) it is the literal law,
+and where z3 crosses zero with Psi != 0 it goes smoothly through zero.
 """
 
 from __future__ import annotations
@@ -43,16 +51,17 @@ class Gains:
     k1: float = 3.0  # 1/s
     k2: float = 1.0  # rad^2/m^2 (V = (z1^2 + z2^2 + z3^2/k2)/2 has units m^2/s^2)
     k3: float = 1.0  # 1/s
-    epsilon: float = 0.0  # regularisation of 1/z3 in (23), rad/s; 0 is the literal law
+    epsilon: float = 0.0  # absolute regularisation of 1/z3 in (23), rad/s; 0 = none
+    psi_ratio_bound: float = 0.0  # M, bound on Psi/z3 in (23), m/(rad s); 0 = none
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ParameterError(f"{field.name} must be a finite number, got {value!r}")
-            if field.name == "epsilon":
+            if field.name in ("epsilon", "psi_ratio_bound"):
                 if value < 0:
-                    raise ParameterError(f"epsilon must be >= 0, got {value!r}")
+                    raise ParameterError(f"{field.name} must be >= 0, got {value!r}")
             elif value <= 0:
                 raise ParameterError(f"{field.name} must be positive, got {value!r}")
 
@@ -159,15 +168,16 @@ class FollowerController:
         return ControlOutput(tau, z, psi, u, error, ref, make_broadcast(self.model, heading, v, tau))
 
     def yaw_feedback(self, z: np.ndarray, psi: float) -> float:
-        """u2 of (23), literal (epsilon = 0) or regularised, rad/s^2."""
+        """u2 of (23), literal or regularised (module docstring), rad/s^2."""
         g = self.gains
         cross = psi * z[1]
-        if g.epsilon == 0.0:
-            if z[2] == 0.0:
-                if cross == 0.0:
-                    return 0.0
-                raise ControllerSingularity(
-                    f"literal law (23) divides by z3 = 0 with Psi*z2 = {cross:.3g} (set epsilon > 0)"
-                )
-            return -g.k3 * z[2] - g.k2 * cross / z[2]
-        return -g.k3 * z[2] - g.k2 * cross * z[2] / (z[2] ** 2 + g.epsilon**2)
+        den = z[2] ** 2 + g.epsilon**2
+        if g.psi_ratio_bound:
+            den += (psi / g.psi_ratio_bound) ** 2
+        if den == 0.0:
+            if cross == 0.0:
+                return 0.0
+            raise ControllerSingularity(
+                f"literal law (23) divides by z3 = 0 with Psi*z2 = {cross:.3g} (set epsilon or psi_ratio_bound > 0)"
+            )
+        return -g.k3 * z[2] - g.k2 * cross * z[2] / den

@@ -22,23 +22,33 @@ def settle_time(time: np.ndarray, error: np.ndarray, threshold: float) -> float 
     return float(time[above[-1] + 1])
 
 
+def _finite(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def _peak(values: np.ndarray) -> float | None:
+    """Largest finite |value|, None if there is none."""
+    finite = np.abs(values[np.isfinite(values)])
+    return float(finite.max()) if finite.size else None
+
+
 def summarize(result: RunResult) -> dict:
     """The ``summary.json`` contents of a run (see README, "Outputs")."""
     scene, traj = result.scene, result.trajectory
     sim = scene.simulation
-    applied = traj.inputs[:-1] if len(traj.time) > 1 else traj.inputs
+    # The last sample's input of a completed run is computed but never applied.
+    applied = traj.inputs if result.diverged else traj.inputs[:-1]
     followers = {}
     for i, name in enumerate(traj.followers):
         j = traj.names.index(name)
         err = traj.formation_error[:, i]
         model = scene.models[j]
         settle = None if result.diverged else settle_time(traj.time, err, sim.settle_threshold)
-        tau1 = float(np.nanmax(np.abs(applied[:, j, 0]))) if len(applied) else None
-        tau2 = float(np.nanmax(np.abs(applied[:, j, 1]))) if len(applied) else None
+        tau1, tau2 = _peak(applied[:, j, 0]), _peak(applied[:, j, 1])
         followers[name] = {
             "settle_time_s": settle,
-            "final_position_error_m": float(err[-1]),
-            "final_heading_error_rad": float(traj.errors[-1, i, 2]),
+            "final_position_error_m": _finite(err[-1]),
+            "final_heading_error_rad": _finite(traj.errors[-1, i, 2]),
             "peak_abs_tau1": tau1,
             "peak_abs_tau2": tau2,
             "peak_surge_force_n": None if tau1 is None else tau1 * model.inertia.m11,
@@ -55,6 +65,7 @@ def summarize(result: RunResult) -> dict:
         "physics_step_s": sim.physics_step,
         "control_period_s": sim.control_period,
         "epsilon": scene.gains.epsilon,
+        "psi_ratio_bound": scene.gains.psi_ratio_bound,
         "low_speed": scene.reference.low_speed,
         "speed_scale_m_s": scene.reference.speed_scale,
         "theorem_1_gain_condition": scene.gains.satisfies_theorem_1,

@@ -169,9 +169,7 @@ def _check(table: _Table, name: str, value: Any, kind: str) -> Any:
     if kind == "float":
         if not isinstance(value, (int, float)) or isinstance(value, bool):
             raise bad("a number")
-        if not math.isfinite(value):
-            raise table.error(f"must be finite, got {value!r}", name)
-        return float(value)
+        return _finite(table, name, value, value)
     if kind.startswith("vec"):
         n = int(kind[3:])
         if not isinstance(value, list) or len(value) != n:
@@ -179,10 +177,19 @@ def _check(table: _Table, name: str, value: Any, kind: str) -> Any:
         for x in value:
             if not isinstance(x, (int, float)) or isinstance(x, bool):
                 raise bad(f"an array of {n} numbers")
-            if not math.isfinite(x):
-                raise table.error(f"must be finite, got {value!r}", name)
-        return tuple(float(x) for x in value)
+        return tuple(_finite(table, name, x, value) for x in value)
     raise AssertionError(kind)
+
+
+def _finite(table: _Table, name: str, x: int | float, value: Any) -> float:
+    """``x`` as a float; ``value`` (the whole key's value) is shown if it is not finite."""
+    try:
+        x = float(x)
+    except OverflowError:  # an integer beyond the float range
+        x = math.inf
+    if not math.isfinite(x):
+        raise table.error(f"must be finite, got {value!r}", name)
+    return x
 
 
 def _build(table: _Table, name: str | None, factory, *args):
@@ -192,7 +199,7 @@ def _build(table: _Table, name: str | None, factory, *args):
     except (ParameterError, TopologyError) as exc:
         message = str(exc)
         first, _, rest = message.partition(" ")
-        keys = [k for k in table.data if k == first or k.startswith(first + "_")]
+        keys = [k for k in sorted(table.used) if k == first or k.startswith(first + "_")]
         if name is None and keys:
             raise table.error(rest, keys[0]) from None
         raise table.error(message, name) from None
@@ -218,6 +225,8 @@ def _simulation(top: _Table) -> Simulation:
         settle_threshold=_positive(t, "settle_threshold_m", default=0.05),
     )
     t.finish()
+    if sim.seed < 0:
+        raise t.error(f"must be >= 0, got {sim.seed!r}", "seed")
     if sim.integrator not in INTEGRATORS:
         raise t.error(f"must be one of {', '.join(INTEGRATORS)}, got {sim.integrator!r}", "integrator")
     ratio = sim.control_period / sim.physics_step
@@ -225,6 +234,12 @@ def _simulation(top: _Table) -> Simulation:
         raise t.error(
             f"control period {sim.control_period} s is not a whole multiple of physics_step_s = {sim.physics_step} s",
             "control_period_s",
+        )
+    steps = sim.duration / sim.control_period
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        raise t.error(
+            f"duration {sim.duration} s is not a whole multiple of control_period_s = {sim.control_period} s",
+            "duration_s",
         )
     return sim
 
@@ -280,6 +295,7 @@ def _leader(top: _Table, names: set[str]) -> LeaderSpec:
     vessel = t.get("vessel", "str")
     if vessel not in names:
         raise t.error(f"unknown vessel {vessel!r}", "vessel")
+    transition = _positive(t, "transition_s")
     segments = []
     for s in t.tables("segments"):
         segments.append(
@@ -289,8 +305,9 @@ def _leader(top: _Table, names: set[str]) -> LeaderSpec:
                 yaw_rate=math.radians(s.get("yaw_rate_deg_s", "float")),
             )
         )
+        if segments[-1].duration < transition:
+            raise s.error(f"must be >= transition_s = {transition} s, got {segments[-1].duration!r}", "duration_s")
         s.finish()
-    transition = _positive(t, "transition_s")
     gain = _positive(t, "autopilot_gain_per_s")
     t.finish()
     schedule = _build(t, "segments", LeaderSchedule, tuple(segments), transition)
@@ -307,7 +324,13 @@ def _topology(top: _Table, names: tuple[str, ...], leader: str) -> Topology:
         t.finish()
         links.append(link)
     ordered = (leader,) + tuple(n for n in names if n != leader)
-    return _build(top, "links", Topology, ordered, leader, tuple(links))
+    try:
+        return Topology(ordered, leader, tuple(links))
+    except TopologyError as exc:
+        if exc.link is None:
+            raise top.error(str(exc), "links") from None
+        key = {"offset": "offset_m"}.get(exc.field, exc.field)
+        raise top.error(str(exc), f"links[{exc.link}]" + (f".{key}" if key else "")) from None
 
 
 def _disturbances(top: _Table, names: set[str]) -> tuple[DisturbanceSpec, ...]:
@@ -344,7 +367,7 @@ def parse_scene(data: dict, file: str) -> Scene:
         c,
         None,
         Gains,
-        *(c.get(k, "float") for k in ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon")),
+        *(c.get(k, "float") for k in ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon", "psi_ratio_bound")),
     )
     c.finish()
     r = top.table("reference")
@@ -398,7 +421,7 @@ def load_scene(path: str | Path, overrides: tuple[str, ...] = ()) -> Scene:
             data = tomllib.load(f)
     except OSError as exc:
         raise SceneError(f"{file}: cannot read: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
+    except ValueError as exc:  # TOMLDecodeError, UnicodeDecodeError, integers over 4300 digits
         raise SceneError(f"{file}: not valid TOML: {exc}") from None
     for assignment in overrides:
         _override(data, assignment, file)

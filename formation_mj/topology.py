@@ -20,7 +20,16 @@ OFFSET_CYCLE_TOLERANCE_M = 1e-9
 
 
 class TopologyError(ValueError):
-    """The communication graph is unusable; the message says why."""
+    """The communication graph is unusable; the message says why.
+
+    Attributes:
+        link: index of the offending link, or None for a whole-graph problem.
+        field: the offending field of that link ("weight", "offset", ...), or None.
+    """
+
+    def __init__(self, message: str, link: int | None = None, field: str | None = None):
+        super().__init__(message)
+        self.link, self.field = link, field
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,24 +98,23 @@ def _validate(topology: Topology) -> None:
     known = set(names)
     weights: dict[str, float] = {}
     seen_edges: set[tuple[str, str]] = set()
-    for link in topology.links:
+    for k, link in enumerate(topology.links):
+        where = f"link {link.follower!r} <- {link.neighbour!r}"
         for role in ("follower", "neighbour"):
             name = getattr(link, role)
             if name not in known:
-                raise TopologyError(f"link {link.follower!r} <- {link.neighbour!r}: unknown vessel {name!r}")
+                raise TopologyError(f"{where}: unknown vessel {name!r}", k, role)
         if link.follower == link.neighbour:
-            raise TopologyError(f"link {link.follower!r} <- {link.neighbour!r}: self-loop")
+            raise TopologyError(f"{where}: self-loop", k, "neighbour")
         if link.follower == topology.leader:
-            raise TopologyError(f"link {link.follower!r} <- {link.neighbour!r}: the leader receives nothing")
+            raise TopologyError(f"{where}: the leader receives nothing", k, "follower")
         if (link.follower, link.neighbour) in seen_edges:
-            raise TopologyError(f"link {link.follower!r} <- {link.neighbour!r}: duplicate")
+            raise TopologyError(f"{where}: duplicate", k)
         seen_edges.add((link.follower, link.neighbour))
         if not (math.isfinite(link.weight) and link.weight >= 0):
-            raise TopologyError(
-                f"link {link.follower!r} <- {link.neighbour!r}: weight must be finite and >= 0, got {link.weight!r}"
-            )
+            raise TopologyError(f"{where}: weight must be finite and >= 0, got {link.weight!r}", k, "weight")
         if len(link.offset) != 2 or not all(math.isfinite(x) for x in link.offset):
-            raise TopologyError(f"link {link.follower!r} <- {link.neighbour!r}: offset must be two finite numbers")
+            raise TopologyError(f"{where}: offset must be two finite numbers", k, "offset")
         weights[link.follower] = weights.get(link.follower, 0.0) + link.weight
     for name in names:
         if name == topology.leader:

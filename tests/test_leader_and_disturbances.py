@@ -1,0 +1,56 @@
+"""The leader's schedule, and the bounded seeded disturbances."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from formation_mj.disturbances import DisturbanceField, DisturbanceSpec
+from formation_mj.leader import LeaderSchedule, Segment
+from formation_mj.vessel import ParameterError
+from helpers import paper_scene
+
+
+def test_turn_segment_turns_exactly_its_angle_and_targets_are_smooth():
+    schedule = paper_scene().leader.schedule
+    turned, _ = quad(lambda t: schedule.targets(t)[2], 0, 120, points=[35, 66.4], limit=200, epsabs=1e-12)
+    assert turned == pytest.approx(-math.pi, abs=1e-9)
+    assert schedule.targets(0.0) == (0.0, 0.0, 0.0, 0.0)  # starts from rest
+    u, _, r, _ = schedule.targets(20.0)
+    assert (u, r) == (0.3, 0.0)
+    ts = np.linspace(0, 110, 20001)
+    values = np.array([schedule.targets(t) for t in ts])
+    h = ts[1] - ts[0]
+    np.testing.assert_allclose(np.gradient(values[:, 0], h), values[:, 1], atol=2e-4)
+    np.testing.assert_allclose(np.gradient(values[:, 2], h), values[:, 3], atol=2e-4)
+
+
+def test_segments_shorter_than_the_transition_are_rejected():
+    with pytest.raises(ParameterError, match="segment 1: duration_s"):
+        LeaderSchedule((Segment(10, 0.3, 0), Segment(1, 0.3, 0.1)), transition=4.0)
+
+
+def test_disturbances_respect_their_bound_and_are_deterministic():
+    specs = (
+        DisturbanceSpec("a", "x", "random", 0.2, frequency_hz=1.0),
+        DisturbanceSpec("a", "yaw", "sinusoid", 0.1, frequency_hz=0.5),
+        DisturbanceSpec("b", "y", "constant", -0.05),
+        DisturbanceSpec("b", "y", "random", 0.05, frequency_hz=3.0),
+    )
+    field = DisturbanceField(("a", "b"), specs, seed=7)
+    np.testing.assert_allclose(field.bounds, [[0.2, 0, 0.1], [0, 0.1, 0]])
+    samples = np.array([field(t) for t in np.linspace(0, 200, 20001)])
+    assert np.all(np.abs(samples) <= field.bounds + 1e-15)
+    assert np.max(np.abs(samples[:, 0, 0])) > 0.1  # the random one uses its range
+    again = DisturbanceField(("a", "b"), specs, seed=7)
+    assert np.array_equal(again(12.34), field(12.34))
+    other = DisturbanceField(("a", "b"), specs, seed=8)
+    assert not np.array_equal(other(12.34), field(12.34))
+
+
+def test_bad_disturbance_is_rejected():
+    with pytest.raises(ParameterError, match="axis"):
+        DisturbanceSpec("a", "z", "constant", 0.1)
+    with pytest.raises(ParameterError, match="frequency_hz"):
+        DisturbanceSpec("a", "x", "sinusoid", 0.1)

@@ -1,0 +1,112 @@
+"""Section IV end to end on the model plant, through the command line."""
+
+import json
+
+import numpy as np
+import pytest
+
+from formation_mj import metrics, simulation
+from formation_mj.cli import main
+from helpers import PAPER_SCENE, paper_scene
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    assert main(["run", str(PAPER_SCENE), "--plant", "model", "--out", str(out), "--quiet"]) == 0
+    return out, json.loads((out / "summary.json").read_text()), np.load(out / "trajectory.npz")
+
+
+def test_paper_scenario_forms_the_triangle(paper_run):
+    _, summary, traj = paper_run
+    assert not summary["diverged"]
+    assert summary["formation_settle_time_s"] is not None and summary["formation_settle_time_s"] <= 70
+    for name, follower in summary["followers"].items():
+        assert follower["final_position_error_m"] < 0.01, name
+    # Independently of the controller's own error signal: the final poses form the triangle.
+    p = traj["poses"][-1, :, :2]
+    np.testing.assert_allclose(p[1] - p[0], [-1.0, -1.0], atol=0.01)
+    np.testing.assert_allclose(p[2] - p[0], [1.0, -1.0], atol=0.01)
+
+
+def test_summary_and_trajectory_have_the_documented_fields(paper_run):
+    out, summary, traj = paper_run
+    for key in ("plant", "duration_s", "wall_time_s", "real_time_factor", "diverged", "formation_settle_time_s"):
+        assert key in summary
+    assert set(summary["followers"]) == {"vessel1", "vessel2"}
+    for follower in summary["followers"].values():
+        assert {"settle_time_s", "final_position_error_m", "peak_abs_tau1", "peak_abs_tau2"} <= set(follower)
+    k = len(traj["time"])
+    assert k == 10001 and traj["time"][-1] == pytest.approx(100.0)
+    assert traj["poses"].shape == (k, 3, 3) and traj["velocities"].shape == (k, 3, 3)
+    assert traj["inputs"].shape == (k, 3, 2) and traj["z"].shape == (k, 2, 3)
+    assert traj["errors"].shape == (k, 2, 3) and traj["formation_error"].shape == (k, 2)
+    assert list(traj["names"]) == ["vessel0", "vessel1", "vessel2"]
+    # formation error recomputed from the poses with the scene's weights and offsets
+    p = traj["poses"][..., :2]
+    slot2 = 0.8 * (p[:, 0] + [1, -1]) + 0.2 * (p[:, 1] + [2, 0])
+    np.testing.assert_allclose(traj["formation_error"][:, 1], np.linalg.norm(p[:, 2] - slot2, axis=1), atol=1e-12)
+    for png in ("paths.png", "errors.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_follower_1_reference_heading_is_the_leaders():
+    """Vessel 1 is identical to the leader and only offset: theta_0 solves its (12).
+
+    The one departure is the low-speed regularisation, which scales omega_bar by
+    1 - sigma^2/(vx_bar^2 + sigma^2): the deviation must shrink as sigma^2.
+    """
+    deviation = {}
+    for sigma in (0.02, 0.005):
+        def edit(d):
+            d["simulation"]["duration_s"] = 60.0
+            d["reference"]["speed_scale_m_s"] = sigma
+        traj = simulation.run(paper_scene(edit), "model").trajectory
+        deviation[sigma] = np.max(np.abs(traj.references[:, 0, 2] - traj.poses[:, 0, 2]))
+    assert deviation[0.02] < 1e-4
+    assert deviation[0.02] / deviation[0.005] == pytest.approx(16.0, rel=0.1)
+
+
+def test_same_scene_same_output_bit_for_bit(tmp_path):
+    outs = [tmp_path / "a", tmp_path / "b"]
+    for out in outs:
+        assert main(["run", str(PAPER_SCENE), "--out", str(out), "--quiet", "--set", "simulation.duration_s=8.0"]) == 0
+    assert (outs[0] / "trajectory.npz").read_bytes() == (outs[1] / "trajectory.npz").read_bytes()
+    a, b = (json.loads((o / "summary.json").read_text()) for o in outs)
+    for volatile in ("wall_time_s", "real_time_factor"):
+        a.pop(volatile), b.pop(volatile)
+    assert a == b
+
+
+def test_rk4_converges_to_the_adaptive_solution():
+    """Fixed-step RK4 against DOP853 at rtol 1e-10 over the first 5 s of the closed loop.
+
+    Both see the same sampled controller, so they differ only by integration error:
+    below 1e-6 m at the default 5 ms step, and smaller at 2.5 ms (the |v|^alpha damping
+    with alpha < 2 is not C2 at v = 0, so the order is below four while vessels start from rest).
+    """
+    def run(integrator, step):
+        def edit(d):
+            d["simulation"].update(duration_s=5.0, integrator=integrator, physics_step_s=step)
+        return simulation.run(paper_scene(edit), "model").trajectory.poses
+
+    reference = run("adaptive", 0.005)
+    coarse = np.max(np.abs(run("rk4", 0.005) - reference))
+    fine = np.max(np.abs(run("rk4", 0.0025) - reference))
+    assert coarse < 1e-6
+    assert fine < coarse / 4
+
+
+def test_settle_time_definition():
+    t = np.arange(6.0)
+    assert metrics.settle_time(t, np.array([1, 0.01, 1, 0.01, 0.01, 0.01]), 0.05) == 3.0
+    assert metrics.settle_time(t, np.full(6, 0.01), 0.05) == 0.0
+    assert metrics.settle_time(t, np.array([0.01] * 5 + [1.0]), 0.05) is None
+
+
+def test_diverging_run_is_reported_not_raised(tmp_path):
+    """The literal law on the paper scene: a division by zero is reported, with results kept."""
+    scene = paper_scene(lambda d: d["reference"].update(low_speed="literal"))
+    result = simulation.run(scene, "model")
+    assert result.diverged and "vx_bar is exactly zero" in result.reason
+    assert metrics.summarize(result)["formation_settle_time_s"] is None
