@@ -23,7 +23,17 @@ from formation_mj.reference import ReferenceOptions
 from formation_mj.topology import Link, Topology, TopologyError
 from formation_mj.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
 
-__all__ = ["Scene", "SceneError", "Simulation", "VesselSpec", "LeaderSpec", "load_scene", "parse_scene"]
+__all__ = [
+    "LeaderSpec",
+    "MujocoSettings",
+    "Scene",
+    "SceneError",
+    "Simulation",
+    "VesselSpec",
+    "VesselType",
+    "load_scene",
+    "parse_scene",
+]
 
 INTEGRATORS = ("rk4", "adaptive")
 
@@ -56,15 +66,45 @@ class Simulation:
 
 
 @dataclasses.dataclass(frozen=True)
+class VesselType:
+    """A vessel type: the paper's model, its MJCF hull and optional actuator limits."""
+
+    name: str
+    model: VesselModel
+    mjcf: Path  # hull MJCF, resolved against the scene file's folder
+    surge_force_limit: float  # |m11 tau1| limit, N (inf: none)
+    yaw_moment_limit: float  # |m33 tau2| limit, N m (inf: none)
+
+    @property
+    def input_limits(self) -> np.ndarray:
+        """Limits on the scaled inputs (tau1 m/s^2, tau2 rad/s^2), shape (2,)."""
+        m = self.model.inertia
+        return np.array([self.surge_force_limit / m.m11, self.yaw_moment_limit / m.m33])
+
+
+@dataclasses.dataclass(frozen=True)
 class VesselSpec:
     """One vessel of the scene and its initial state."""
 
     name: str
-    type_name: str
-    model: VesselModel
+    type: VesselType
     position: tuple[float, float]  # m
     heading: float  # rad
     velocity: tuple[float, float, float]  # body frame (m/s, m/s, rad/s)
+
+    @property
+    def model(self) -> VesselModel:
+        return self.type.model
+
+
+@dataclasses.dataclass(frozen=True)
+class MujocoSettings:
+    """Options of the MuJoCo plants."""
+
+    collisions: bool  # hull-hull contacts
+    fluid_density: float  # mujoco-fluid water density, kg/m^3
+    fluid_viscosity: float  # mujoco-fluid dynamic viscosity, Pa s
+    calibration_speeds: tuple[float, float, float]  # fit range |vx| m/s, |vy| m/s, |omega| rad/s
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,6 +128,7 @@ class Scene:
     topology: Topology
     leader: LeaderSpec
     disturbances: tuple[DisturbanceSpec, ...]
+    mujoco: MujocoSettings
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -161,6 +202,10 @@ def _check(table: _Table, name: str, value: Any, kind: str) -> Any:
     if kind == "str":
         if not isinstance(value, str):
             raise bad("a string")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise bad("true or false")
         return value
     if kind == "int":
         if not isinstance(value, int) or isinstance(value, bool):
@@ -244,7 +289,7 @@ def _simulation(top: _Table) -> Simulation:
     return sim
 
 
-def _vessel_types(top: _Table) -> dict[str, VesselModel]:
+def _vessel_types(top: _Table, folder: Path) -> dict[str, VesselType]:
     types = top.table("vessel_types")
     out = {}
     for name in list(types.data):
@@ -258,14 +303,35 @@ def _vessel_types(top: _Table) -> dict[str, VesselModel]:
             damp = _build(t, None, PowerDamping, *d, *(t.get(k, "float") for k in ("alpha11", "alpha22", "alpha33")))
         else:
             raise t.error(f"must be 'linear' or 'power', got {damping!r}", "damping")
+        mjcf = (folder / t.get("mjcf", "str")).resolve()
+        if not mjcf.is_file():
+            raise t.error(f"MJCF file not found: {mjcf}", "mjcf")
+        limits = [_positive(t, key, default=math.inf) for key in ("surge_force_limit_n", "yaw_moment_limit_nm")]
         t.finish()
-        out[name] = _build(t, None, VesselModel, inertia, damp)
+        out[name] = VesselType(name, _build(t, None, VesselModel, inertia, damp), mjcf, *limits)
     if not out:
         raise types.error("at least one vessel type is required")
     return out
 
 
-def _vessels(top: _Table, types: dict[str, VesselModel]) -> tuple[VesselSpec, ...]:
+def _mujoco(top: _Table) -> MujocoSettings:
+    t = top.table("mujoco", required=False)
+    speeds = t.get("calibration_speeds", "vec3", (0.5, 0.2, 0.6))
+    if not all(x > 0 for x in speeds):
+        raise t.error(f"must be three positive speeds, got {list(speeds)}", "calibration_speeds")
+    settings = MujocoSettings(
+        collisions=t.get("collisions", "bool", False),
+        fluid_density=_positive(t, "fluid_density_kg_m3", default=1000.0),
+        fluid_viscosity=t.get("fluid_viscosity_pa_s", "float", 0.0),
+        calibration_speeds=speeds,
+    )
+    if settings.fluid_viscosity < 0:
+        raise t.error(f"must be >= 0, got {settings.fluid_viscosity!r}", "fluid_viscosity_pa_s")
+    t.finish()
+    return settings
+
+
+def _vessels(top: _Table, types: dict[str, VesselType]) -> tuple[VesselSpec, ...]:
     specs = []
     for t in top.tables("vessels"):
         name = t.get("name", "str")
@@ -277,8 +343,7 @@ def _vessels(top: _Table, types: dict[str, VesselModel]) -> tuple[VesselSpec, ..
         specs.append(
             VesselSpec(
                 name=name,
-                type_name=type_name,
-                model=types[type_name],
+                type=types[type_name],
                 position=t.get("position_m", "vec2"),
                 heading=math.radians(t.get("heading_deg", "float")),
                 velocity=t.get("velocity", "vec3", (0.0, 0.0, 0.0)),
@@ -380,16 +445,19 @@ def parse_scene(data: dict, file: str) -> Scene:
         r.get("initial_heading", "str"),
     )
     r.finish()
-    types = _vessel_types(top)
+    types = _vessel_types(top, Path(file).resolve().parent)
     vessels = _vessels(top, types)
     names = tuple(v.name for v in vessels)
     leader = _leader(top, set(names))
     topology = _topology(top, names, leader.vessel)
     disturbances = _disturbances(top, set(names))
+    mujoco_settings = _mujoco(top)
     top.finish()
     # Leader first, as Topology.vessels orders them.
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
-    return Scene(file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances)
+    return Scene(
+        file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings
+    )
 
 
 def _override(data: dict, assignment: str, file: str) -> None:

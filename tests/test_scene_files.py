@@ -11,7 +11,6 @@ import copy
 import json
 import math
 import re
-import shutil
 import tomllib
 from pathlib import Path
 from typing import Any, Callable
@@ -122,7 +121,11 @@ def text(old: str, new: str) -> tuple[str, str]:
 
 
 def write(tmp_path: Path, edit: Callable[[dict], None] | tuple[str, str] | bytes) -> Path:
-    path = tmp_path / "bad.toml"
+    """Write the edited scene to tmp_path/scenes/bad.toml, next to a link to models/."""
+    (tmp_path / "scenes").mkdir(exist_ok=True)
+    if not (tmp_path / "models").exists():
+        (tmp_path / "models").symlink_to(ROOT / "models")
+    path = tmp_path / "scenes" / "bad.toml"
     if isinstance(edit, bytes):
         path.write_bytes(edit)
     elif isinstance(edit, tuple):
@@ -375,8 +378,7 @@ def test_cli_bad_scene_file(tmp_path, capsys, edit, key, problem):
 
 @pytest.mark.parametrize(("assignments", "key", "problem"), [c[1:] for c in OVERRIDE_CASES], ids=_ids(OVERRIDE_CASES))
 def test_cli_bad_override(tmp_path, capsys, assignments, key, problem):
-    scene = tmp_path / REFERENCE.name
-    shutil.copyfile(REFERENCE, scene)
+    scene = write(tmp_path, TEXT.encode("utf-8"))
     message = _run_cli(capsys, scene, tmp_path / "out", assignments)
     _check_message(message, str(scene), key, problem)
 
