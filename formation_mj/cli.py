@@ -65,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="run one scene and write summary, trajectory and figures")
     run.add_argument("scene", help="scene file (TOML)")
-    run.add_argument("--plant", choices=simulation.PLANTS, default="model", help="which plant to simulate")
+    run.add_argument("--plant", choices=simulation.PLANTS, default="mujoco", help="which plant to simulate (default: mujoco)")
     run.add_argument("--out", help="output folder (default: runs/SCENE-PLANT)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scene key, e.g. --set controller.epsilon=0 (TOML literal)")

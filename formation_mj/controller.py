@@ -10,16 +10,23 @@ derivatives ``vx_bar_dot``, ``vy_bar_dot`` (its typo, MATH-NOTES).
 
 (23) divides by z3. The implemented term is
 
-    u2 = -k3 z3 - k2 z2 * Psi z3 / (z3^2 + epsilon^2 + (Psi / M)^2)
+    u2 = -k3 z3 - k2 z2 * Psi z3 / (z3^2 + epsilon^2 + (Psi / M)^2 + k2 |Psi z2| / G)
 
-with ``epsilon = Gains.epsilon`` (rad/s) and ``M = Gains.psi_ratio_bound`` (m/(rad s);
-0 means no bound). ``epsilon = 0, M = 0`` is the literal law, which raises
-``ControllerSingularity`` instead of producing inf/NaN when z3 == 0. ``epsilon > 0``
-bounds the term by ``k2 |Psi z2| / (2 epsilon)`` but switches the z2-z3 coupling off
-once ``|z3| << epsilon``, which leaves a steady position error (README, "Choosing
-epsilon"). ``M > 0`` instead bounds the *ratio* Psi/z3 by M/2: where
-``|Psi/z3| << M`` (the regime of Lemma 2, at any scale of z3) it is the literal law,
-and where z3 crosses zero with Psi != 0 it goes smoothly through zero.
+with ``epsilon = Gains.epsilon`` (rad/s), ``M = Gains.psi_ratio_bound`` (m/(rad s)) and
+``G = Gains.yaw_gain_bound`` (1/s); 0 switches a term off, and all three 0 is the
+literal law, which raises ``ControllerSingularity`` instead of producing inf/NaN when
+z3 == 0.
+
+* ``epsilon`` bounds the term by ``k2 |Psi z2| / (2 epsilon)`` but switches the z2-z3
+  coupling off once ``|z3| << epsilon``, which leaves a steady position error.
+* ``M`` bounds the *ratio* Psi/z3 by M/2: where ``|Psi/z3| << M`` (the regime of
+  Lemma 2, at any scale of z3) it is the literal law, and where z3 crosses zero with
+  Psi != 0 it goes continuously through zero instead of jumping.
+* ``G`` bounds the local gain ``|d u2 / d z3|`` of the term at z3 = 0 by G. Near
+  ``Psi -> 0`` with ``z2 != 0`` that gain (``k2 M^2 z2 / Psi``) is unbounded; sampled
+  with a zero-order hold of period h it makes the loop unstable once it exceeds ~2/h,
+  and round-off is then amplified by orders of magnitude. Every term of the denominator
+  is quadratic in (z2, z3, Psi), so none of them sets an absolute scale.
 """
 
 from __future__ import annotations
@@ -53,13 +60,14 @@ class Gains:
     k3: float = 1.0  # 1/s
     epsilon: float = 0.0  # absolute regularisation of 1/z3 in (23), rad/s; 0 = none
     psi_ratio_bound: float = 0.0  # M, bound on Psi/z3 in (23), m/(rad s); 0 = none
+    yaw_gain_bound: float = 0.0  # G, bound on d u2/d z3 of the (23) term, 1/s; 0 = none
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ParameterError(f"{field.name} must be a finite number, got {value!r}")
-            if field.name in ("epsilon", "psi_ratio_bound"):
+            if field.name in ("epsilon", "psi_ratio_bound", "yaw_gain_bound"):
                 if value < 0:
                     raise ParameterError(f"{field.name} must be >= 0, got {value!r}")
             elif value <= 0:
@@ -174,10 +182,12 @@ class FollowerController:
         den = z[2] ** 2 + g.epsilon**2
         if g.psi_ratio_bound:
             den += (psi / g.psi_ratio_bound) ** 2
+        if g.yaw_gain_bound:
+            den += g.k2 * abs(cross) / g.yaw_gain_bound
         if den == 0.0:
             if cross == 0.0:
                 return 0.0
             raise ControllerSingularity(
-                f"literal law (23) divides by z3 = 0 with Psi*z2 = {cross:.3g} (set epsilon or psi_ratio_bound > 0)"
+                f"literal law (23) divides by z3 = 0 with Psi*z2 = {cross:.3g} (regularise it: epsilon, psi_ratio_bound or yaw_gain_bound > 0)"
             )
         return -g.k3 * z[2] - g.k2 * cross * z[2] / den

@@ -66,6 +66,7 @@ def summarize(result: RunResult) -> dict:
         "control_period_s": sim.control_period,
         "epsilon": scene.gains.epsilon,
         "psi_ratio_bound": scene.gains.psi_ratio_bound,
+        "yaw_gain_bound": scene.gains.yaw_gain_bound,
         "low_speed": scene.reference.low_speed,
         "speed_scale_m_s": scene.reference.speed_scale,
         "theorem_1_gain_condition": scene.gains.satisfies_theorem_1,

@@ -36,6 +36,7 @@ __all__ = [
 ]
 
 INTEGRATORS = ("rk4", "adaptive")
+GAIN_KEYS = ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon", "psi_ratio_bound", "yaw_gain_bound")
 
 
 class SceneError(ValueError):
@@ -432,7 +433,7 @@ def parse_scene(data: dict, file: str) -> Scene:
         c,
         None,
         Gains,
-        *(c.get(k, "float") for k in ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon", "psi_ratio_bound")),
+        *(c.get(k, "float") for k in GAIN_KEYS),
     )
     c.finish()
     r = top.table("reference")

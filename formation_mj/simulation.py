@@ -18,7 +18,7 @@ from formation_mj.scene import Scene
 
 __all__ = ["Trajectory", "RunResult", "network_controller", "make_plant", "run", "PLANTS"]
 
-PLANTS = ("model",)
+PLANTS = ("mujoco", "mujoco-fluid", "model")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,12 +98,16 @@ def make_plant(scene: Scene, plant: str) -> Plant:
         return ModelPlant(
             scene.models, q0, v0, field, integrator=sim.integrator, step=sim.physics_step, rtol=sim.rtol, atol=sim.atol
         )
+    if plant in ("mujoco", "mujoco-fluid"):
+        from formation_mj.plants.mujoco_plant import MujocoPlant
+
+        return MujocoPlant(scene, fluid=plant == "mujoco-fluid")
     raise ValueError(f"unknown plant {plant!r} (known: {', '.join(PLANTS)})")
 
 
 def run(
     scene: Scene,
-    plant: str = "model",
+    plant: str = "mujoco",
     *,
     progress: Callable[[float, float], None] | None = None,
 ) -> RunResult:

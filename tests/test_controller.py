@@ -53,9 +53,9 @@ def test_controller_cannot_read_global_position():
     assert params == ["self", "heading", "v", "relative_positions", "messages"]
 
 
-def _single(epsilon, ratio_bound=0.0):
+def _single(epsilon, ratio_bound=0.0, gain_bound=0.0):
     link = (Link("f", "l", 1.0, (0.0, 0.0)),)
-    gains = Gains(epsilon=epsilon, psi_ratio_bound=ratio_bound)
+    gains = Gains(epsilon=epsilon, psi_ratio_bound=ratio_bound, yaw_gain_bound=gain_bound)
     return FollowerController(LINEAR, link, gains, ReferenceOptions(), 0.01)
 
 
@@ -91,6 +91,22 @@ def test_ratio_bounded_yaw_feedback_keeps_the_coupling_at_every_scale(bound):
         u2 = ctrl.yaw_feedback(np.array([0.0, z2, z3]), psi=0.3)
         assert abs(u2 + ctrl.gains.k3 * z3) <= ctrl.gains.k2 * z2 * bound / 2 * (1 + 1e-12)
     assert ctrl.yaw_feedback(np.array([0.0, z2, 0.0]), psi=0.3) == 0.0
+
+
+@pytest.mark.parametrize("scale", [1e-9, 1e-3, 1.0])
+def test_gain_bound_limits_the_local_gain_at_every_scale(scale):
+    """|d(u2 + k3 z3)/d z3| <= G at z3 = 0 however small Psi is, for any common scale of
+    (z2, z3, Psi); without G the gain k2 M^2 z2/Psi is unbounded as Psi -> 0."""
+    bound, gain_bound = 0.5, 50.0
+    bounded, unbounded = _single(0.0, bound, gain_bound), _single(0.0, bound)
+    z2 = 0.03 * scale
+    h = 1e-6 * scale
+    for psi in np.array([1e-1, 1e-3, 1e-5, 1e-7]) * scale:
+        def slope(ctrl):
+            term = [ctrl.yaw_feedback(np.array([0.0, z2, s]), psi) + ctrl.gains.k3 * s for s in (-h, h)]
+            return abs(term[1] - term[0]) / (2 * h)
+        assert slope(bounded) <= gain_bound * (1 + 1e-6)
+    assert slope(unbounded) > 1e3
 
 
 @pytest.mark.parametrize("field, value", [("k1", 0.0), ("lambda2", -1.0), ("epsilon", -1e-3), ("k3", math.nan)])

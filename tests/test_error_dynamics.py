@@ -86,6 +86,7 @@ def test_lyapunov_derivative_26_under_the_literal_law():
         data["simulation"]["duration_s"] = 6.0
         data["controller"]["epsilon"] = 0.0
         data["controller"]["psi_ratio_bound"] = 0.0
+        data["controller"]["yaw_gain_bound"] = 0.0
     scene = paper_scene(edit)
     g = scene.gains
     traj = simulation.run(scene, "model").trajectory

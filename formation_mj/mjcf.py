@@ -1,0 +1,114 @@
+"""Scene compiler: any scene file into one MjModel (world, water, camera, N vessel hulls).
+
+Each vessel is its type's MJCF (``models/*.xml``) attached to the world with the prefix
+``NAME/``, its inertial replaced by the scene's m11 (mass) and m33 (yaw inertia), and its
+hull painted in the vessel's colour. Slide x, slide y and the yaw hinge sit at the body
+origin, so ``qpos = (x, y, theta)`` and ``qvel`` is the world-frame velocity. Options:
+the scene's physics step, RK4, no gravity, autoreset off (a blow-up must be seen, not
+silently reset), and fluid density/viscosity only for ``mujoco-fluid``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from formation_mj.scene import Scene
+
+__all__ = ["CompiledScene", "compile_scene", "WORLD", "vessel_rgba"]
+
+WORLD = Path(__file__).resolve().parents[1] / "models" / "common" / "world.xml"
+PALETTE = [  # matplotlib tab10, so the figures and the videos agree
+    (0.122, 0.467, 0.706), (1.0, 0.498, 0.055), (0.173, 0.627, 0.173), (0.839, 0.153, 0.157),
+    (0.580, 0.404, 0.741), (0.549, 0.337, 0.294), (0.890, 0.467, 0.761), (0.498, 0.498, 0.498),
+    (0.737, 0.741, 0.133), (0.090, 0.745, 0.812),
+]
+
+
+def vessel_rgba(index: int) -> list[float]:
+    return [*PALETTE[index % len(PALETTE)], 1.0]
+
+
+@dataclasses.dataclass(frozen=True)
+class CompiledScene:
+    """A compiled scene and where each vessel lives in it.
+
+    Attributes:
+        model: the MjModel.
+        qpos_index: (N, 3) qpos addresses of (x, y, yaw) per vessel, scene order.
+        dof_index: (N, 3) dof addresses.
+        actuator_index: (N, 2) actuator ids of (surge, yaw).
+        body_index: (N,) body ids.
+        inertia: (N, 3) (m, m, izz) read back from the compiled model, kg and kg m^2.
+        hull_geom: (N,) geom id of each hull ellipsoid (the fluid model's shape).
+    """
+
+    model: mujoco.MjModel
+    qpos_index: np.ndarray
+    dof_index: np.ndarray
+    actuator_index: np.ndarray
+    body_index: np.ndarray
+    inertia: np.ndarray
+    hull_geom: np.ndarray
+
+
+def _vessel_spec(scene: Scene, i: int, fluid_coefs: dict[str, np.ndarray] | None) -> mujoco.MjSpec:
+    vessel = scene.vessels[i]
+    spec = mujoco.MjSpec.from_file(str(vessel.type.mjcf))
+    body = spec.body("vessel")
+    m = vessel.model.inertia
+    body.mass = m.m11
+    body.inertia = [m.m33, m.m33, m.m33]  # only izz acts on the planar joints; A + B >= C holds
+    body.ipos = [0.0, 0.0, 0.0]
+    body.explicitinertial = True
+    spec.geom("hull_visual").rgba = vessel_rgba(i)
+    hull = spec.geom("hull")
+    if scene.mujoco.collisions:
+        hull.contype, hull.conaffinity = 1, 1
+    if fluid_coefs is not None:
+        hull.fluid_ellipsoid = 1
+        hull.fluid_coefs = list(fluid_coefs[vessel.type.name])
+    limits = (vessel.type.surge_force_limit, vessel.type.yaw_moment_limit)
+    for actuator, limit in zip(("surge", "yaw"), limits):
+        if np.isfinite(limit):
+            act = spec.actuator(actuator)
+            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.ctrlrange = [-limit, limit]
+    return spec
+
+
+def compile_scene(scene: Scene, *, fluid_coefs: dict[str, np.ndarray] | None = None) -> CompiledScene:
+    """Compile a scene; with ``fluid_coefs`` (per vessel type) MuJoCo's fluid model is on.
+
+    Must not be called while a Python passive callback is installed (MuJoCo runs the
+    pipeline during compilation).
+    """
+    world = mujoco.MjSpec.from_file(str(WORLD))
+    world.option.timestep = scene.simulation.physics_step
+    world.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    if fluid_coefs is not None:
+        world.option.density = scene.mujoco.fluid_density
+        world.option.viscosity = scene.mujoco.fluid_viscosity
+    q0, _ = scene.initial_state()
+    for i, vessel in enumerate(scene.vessels):
+        frame = world.worldbody.add_frame()
+        world.attach(_vessel_spec(scene, i, fluid_coefs), frame=frame, prefix=f"{vessel.name}/")
+    key = world.add_key()
+    key.name = "initial"
+    key.qpos = q0.ravel().tolist()
+    model = world.compile()
+    names = scene.names
+    joints = [[model.joint(f"{n}/{j}").id for j in ("x", "y", "yaw")] for n in names]
+    bodies = np.array([model.body(f"{n}/vessel").id for n in names])
+    return CompiledScene(
+        model=model,
+        qpos_index=np.array([[model.jnt_qposadr[j] for j in js] for js in joints]),
+        dof_index=np.array([[model.jnt_dofadr[j] for j in js] for js in joints]),
+        actuator_index=np.array([[model.actuator(f"{n}/{a}").id for a in ("surge", "yaw")] for n in names]),
+        body_index=bodies,
+        inertia=np.stack([model.body_mass[bodies], model.body_mass[bodies], model.body_inertia[bodies, 2]], axis=1),
+        hull_geom=np.array([model.geom(f"{n}/hull").id for n in names]),
+    )

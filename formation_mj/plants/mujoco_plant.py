@@ -1,0 +1,111 @@
+"""The MuJoCo plants: the controller driving vessels simulated by MuJoCo.
+
+``mujoco``: MuJoCo's fluid model off; a passive-force callback adds, for every vessel,
+``M * a`` where ``M = diag(m, m, izz)`` is read back from the compiled model and ``a`` is
+the generalized acceleration that model (1b) gives without the inputs
+(``plants.model.fleet_rhs`` with tau = 0: the paper's f_x, f_y, f_omega, the disturbances,
+and the rotating-frame terms ``omega x v`` that slide joints do not have). The two motors
+add ``m11 tau1`` along the body x axis and ``m33 tau2`` about z, which MuJoCo turns into the
+remaining ``(tau1 cos theta, tau1 sin theta, tau2)``. So MuJoCo's RK4 integrates exactly
+(1a)-(1b), in the same coordinates as the model plant.
+
+``mujoco-fluid``: MuJoCo's ellipsoid fluid model on each hull (calibrated drag, its own
+velocity-dependent added-mass terms) supplies all hydrodynamics; the body has mass m11 in
+both surge and sway (MuJoCo applies no added-mass inertia) and yaw inertia m33; the
+callback adds only the disturbances, as forces ``m * delta``. The controller keeps its
+nominal paper model: physics it was not designed on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import mujoco
+import numpy as np
+
+from formation_mj.disturbances import DisturbanceField
+from formation_mj.fluid import fluid_coefficients
+from formation_mj.mjcf import CompiledScene, compile_scene
+from formation_mj.plants.base import PlantDiverged
+from formation_mj.plants.callback import passive_forces
+from formation_mj.plants.model import fleet_rhs
+from formation_mj.scene import Scene
+from formation_mj.vessel import coefficients
+
+__all__ = ["MujocoPlant"]
+
+_WARNINGS = {int(v): name for name, v in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"}
+
+
+class MujocoPlant:
+    """A scene in MuJoCo, paper forces (``fluid=False``) or MuJoCo's fluid model."""
+
+    def __init__(self, scene: Scene, *, fluid: bool = False, compiled: CompiledScene | None = None):
+        self.name = "mujoco-fluid" if fluid else "mujoco"
+        self.fluid = fluid
+        self.compiled = compiled or compile_scene(scene, fluid_coefs=fluid_coefficients(scene) if fluid else None)
+        self.model = self.compiled.model
+        self.data = mujoco.MjData(self.model)
+        self.step = scene.simulation.physics_step
+        self.coeffs = coefficients(list(scene.models))
+        self.field = DisturbanceField(scene.names, scene.disturbances, scene.simulation.seed)
+        self._qpos = self.compiled.qpos_index
+        self._dof = self.compiled.dof_index
+        self._act = self.compiled.actuator_index
+        self._mass = self.compiled.inertia  # (N, 3) read back from the compiled model
+        self._gear = self._mass[:, [0, 2]]  # physical input = (m11 tau1, m33 tau2)
+        self._zero_tau = np.zeros((len(scene.names), 2))
+        self._steps = 0
+        self._stack: contextlib.ExitStack | None = None
+        q0, v0 = scene.initial_state()
+        c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
+        self.data.qpos[self._qpos] = q0
+        self.data.qvel[self._dof] = np.stack(
+            [c * v0[:, 0] - s * v0[:, 1], s * v0[:, 0] + c * v0[:, 1], v0[:, 2]], axis=1
+        )
+
+    def __enter__(self) -> "MujocoPlant":
+        needs_callback = not (self.fluid and self.field.empty)
+        self._stack = contextlib.ExitStack()
+        if needs_callback:
+            self._stack.enter_context(passive_forces(self.data, self._passive))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stack.close()
+        self._stack = None
+
+    @property
+    def time(self) -> float:
+        return self._steps * self.step
+
+    def _passive(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        q, qdot = data.qpos[self._qpos], data.qvel[self._dof]
+        delta = self.field(data.time)
+        if self.fluid:  # disturbances only, rotated from body to world
+            c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+            accel = np.stack([c * delta[:, 0] - s * delta[:, 1], s * delta[:, 0] + c * delta[:, 1], delta[:, 2]], axis=1)
+        else:
+            accel = fleet_rhs(self.coeffs, q, qdot, self._zero_tau, delta)
+        data.qfrc_passive[self._dof] += self._mass * accel
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        q = self.data.qpos[self._qpos].copy()
+        qdot = self.data.qvel[self._dof]
+        c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+        v = np.stack([c * qdot[:, 0] + s * qdot[:, 1], -s * qdot[:, 0] + c * qdot[:, 1], qdot[:, 2]], axis=1)
+        return q, v
+
+    def advance(self, tau: np.ndarray, duration: float) -> None:
+        if self._stack is None:
+            raise RuntimeError("use the plant as a context manager: with MujocoPlant(...) as plant")
+        n = max(1, round(duration / self.step))
+        self.data.ctrl[self._act] = self._gear * tau
+        self.data.time = self._steps * self.step
+        mujoco.mj_step(self.model, self.data, n)
+        self._steps += n
+        warned = [name for index, name in _WARNINGS.items() if self.data.warning[index].number]
+        if warned:
+            raise PlantDiverged(f"MuJoCo warning {', '.join(warned)} at t = {self.time:.3f} s")
+        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
+            raise PlantDiverged(f"non-finite MuJoCo state at t = {self.time:.3f} s")
