@@ -6,9 +6,12 @@ segment boundary; the first one ramps up from rest starting at t = 0. Because th
 smootherstep is antisymmetric about its midpoint, a segment keeps its exact integral:
 a turn segment of duration ``pi / r`` turns the leader by 180 degrees.
 
-The leader's autopilot is inverse dynamics on its own nominal model with proportional
-feedback (gain k, 1/s):
-``tau1 = u_d_dot + k (u_d - vx) - f_x(v)``, ``tau2 = r_d_dot + k (r_d - omega) - f_omega(v)``.
+The leader's autopilot is inverse dynamics on its own nominal model with feedback of
+gain k (1/s): proportional on surge speed, and a critically damped PD on heading about
+the scheduled heading ``psi_d = theta(0) + integral of r_d`` (so a plant that is not the
+nominal model still turns the scheduled angle):
+``tau1 = u_d_dot + k (u_d - vx) - f_x(v)``,
+``tau2 = r_d_dot - 2k (omega - r_d) - k^2 (theta - psi_d) - f_omega(v)``.
 """
 
 from __future__ import annotations
@@ -32,13 +35,13 @@ class Segment:
     yaw_rate: float  # target omega, rad/s
 
 
-def _smootherstep(x: float) -> tuple[float, float]:
-    """S(x) = 6x^5 - 15x^4 + 10x^3 on [0, 1] and its derivative."""
+def _smootherstep(x: float) -> tuple[float, float, float]:
+    """S(x) = 6x^5 - 15x^4 + 10x^3 clamped to [0, 1], its derivative and its integral from 0."""
     if x <= 0.0:
-        return 0.0, 0.0
+        return 0.0, 0.0, 0.0
     if x >= 1.0:
-        return 1.0, 0.0
-    return x**3 * (10.0 + x * (-15.0 + 6.0 * x)), 30.0 * x * x * (1.0 - x) ** 2
+        return 1.0, 0.0, x - 0.5
+    return x**3 * (10.0 + x * (-15.0 + 6.0 * x)), 30.0 * x * x * (1.0 - x) ** 2, x**4 * (2.5 + x * (-3.0 + x))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,21 +64,27 @@ class LeaderSchedule:
             if not (math.isfinite(seg.surge_speed) and math.isfinite(seg.yaw_rate)):
                 raise ParameterError(f"segment {k}: speeds must be finite")
 
-    def targets(self, t: float) -> tuple[float, float, float, float]:
-        """``(u_d m/s, u_d_dot m/s^2, r_d rad/s, r_d_dot rad/s^2)`` at time t (s)."""
-        u = du = r = dr = 0.0
+    def targets(self, t: float) -> tuple[float, float, float, float, float]:
+        """``(u_d m/s, u_d_dot m/s^2, r_d rad/s, r_d_dot rad/s^2, turned rad)`` at time t (s).
+
+        ``turned`` is the integral of r_d from 0 to t.
+        """
+        u = du = r = dr = turned = 0.0
         prev_u = prev_r = 0.0
         start = 0.0
         for k, seg in enumerate(self.segments):
             centre = 0.5 * self.transition if k == 0 else start
-            s, ds = _smootherstep((t - centre) / self.transition + 0.5)
-            u += (seg.surge_speed - prev_u) * s
-            du += (seg.surge_speed - prev_u) * ds / self.transition
-            r += (seg.yaw_rate - prev_r) * s
-            dr += (seg.yaw_rate - prev_r) * ds / self.transition
+            x0 = 0.5 - centre / self.transition
+            s, ds, area = _smootherstep((t - centre) / self.transition + 0.5)
+            step_u, step_r = seg.surge_speed - prev_u, seg.yaw_rate - prev_r
+            u += step_u * s
+            du += step_u * ds / self.transition
+            r += step_r * s
+            dr += step_r * ds / self.transition
+            turned += step_r * self.transition * (area - _smootherstep(x0)[2])
             prev_u, prev_r = seg.surge_speed, seg.yaw_rate
             start += seg.duration
-        return u, du, r, dr
+        return u, du, r, dr, turned
 
 
 class LeaderAutopilot:
@@ -87,9 +96,17 @@ class LeaderAutopilot:
         self.model = model
         self.schedule = schedule
         self.gain = gain  # 1/s
+        self.initial_heading: float | None = None  # theta(0), rad
 
-    def step(self, t: float, v: np.ndarray) -> np.ndarray:
-        """Scaled inputs (tau1 m/s^2, tau2 rad/s^2) at time t from body velocity v (3,)."""
-        u, du, r, dr = self.schedule.targets(t)
+    def step(self, t: float, heading: float, v: np.ndarray) -> np.ndarray:
+        """Scaled inputs (tau1 m/s^2, tau2 rad/s^2) at time t from heading (rad) and body velocity v (3,).
+
+        The first call fixes theta(0), the start of the scheduled heading.
+        """
+        if self.initial_heading is None:
+            self.initial_heading = heading
+        u, du, r, dr, turned = self.schedule.targets(t)
         f = body_acceleration(self.model, v)
-        return np.array([du + self.gain * (u - v[0]) - f[0], dr + self.gain * (r - v[2]) - f[2]])
+        k = self.gain
+        heading_error = heading - (self.initial_heading + turned)
+        return np.array([du + k * (u - v[0]) - f[0], dr - 2 * k * (v[2] - r) - k * k * heading_error - f[2]])

@@ -69,7 +69,7 @@ class NetworkController:
         """Inputs to hold until the next instant, from poses q (N, 3) and body velocities v (N, 3)."""
         tau = np.zeros((len(self.names), 2))
         leader = self.index[self.topology.leader]
-        tau[leader] = self.autopilot.step(t, v[leader])
+        tau[leader] = self.autopilot.step(t, q[leader, 2], v[leader])
         now = {self.topology.leader: make_broadcast(self.models[self.topology.leader], q[leader, 2], v[leader], tau[leader])}
         outputs: dict[str, ControlOutput] = {}
         for name in self.topology.order:

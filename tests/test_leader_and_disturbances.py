@@ -16,8 +16,11 @@ def test_turn_segment_turns_exactly_its_angle_and_targets_are_smooth():
     schedule = paper_scene().leader.schedule
     turned, _ = quad(lambda t: schedule.targets(t)[2], 0, 120, points=[35, 66.4], limit=200, epsabs=1e-12)
     assert turned == pytest.approx(-math.pi, abs=1e-9)
-    assert schedule.targets(0.0) == (0.0, 0.0, 0.0, 0.0)  # starts from rest
-    u, _, r, _ = schedule.targets(20.0)
+    assert schedule.targets(0.0) == (0.0, 0.0, 0.0, 0.0, 0.0)  # starts from rest
+    assert schedule.targets(120.0)[4] == pytest.approx(-math.pi, abs=1e-12)  # analytic integral
+    for t in (1.0, 2.5, 40.0, 50.0, 66.0):
+        assert schedule.targets(t)[4] == pytest.approx(quad(lambda s: schedule.targets(s)[2], 0, t, limit=200)[0], abs=1e-7)
+    u, _, r, _, _ = schedule.targets(20.0)
     assert (u, r) == (0.3, 0.0)
     ts = np.linspace(0, 110, 20001)
     values = np.array([schedule.targets(t) for t in ts])
