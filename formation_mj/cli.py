@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from formation_mj import metrics, output, plots, simulation
+from formation_mj import fluid, metrics, output, plots, simulation, validation
 from formation_mj.scene import SceneError, load_scene
 
 __all__ = ["main"]
@@ -32,31 +32,95 @@ def _num(value: float | None, fmt: str, unit: str = "", missing: str = "n/a") ->
     return missing if value is None else f"{value:{fmt}}{unit}"
 
 
+def _output_folder(path: Path) -> Path:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot create output folder: {exc.strerror}") from None
+    return path
+
+
+def _write_run(result: simulation.RunResult, out: Path) -> dict:
+    """summary.json, trajectory.npz, paths.png and errors.png of one run."""
+    scene, plant = result.scene, result.plant
+    summary = metrics.summarize(result)
+    output.write_json(out / "summary.json", summary)
+    output.write_npz(out / "trajectory.npz", result.trajectory.arrays())
+    plots.plot_paths(result.trajectory, scene.topology, out / "paths.png", title=f"{scene.name}: paths ({plant} plant)")
+    plots.plot_errors(result.trajectory, out / "errors.png", title=f"{scene.name}: configuration errors ({plant} plant)")
+    return summary
+
+
+def _report(summary: dict) -> str:
+    return (
+        f"{summary['plant']}: formation settle time {_num(summary['formation_settle_time_s'], '.2f', ' s', 'never')}; "
+        + "; ".join(f"{n}: final error {_num(f['final_position_error_m'], '.2e', ' m')}" for n, f in summary["followers"].items())
+        + f"; real-time factor {_num(summary['real_time_factor'], '.1f')}"
+    )
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, tuple(args.set))
-    out = Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-{args.plant}"
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SceneError(f"{out}: cannot create output folder: {exc.strerror}") from None
+    out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-{args.plant}")
     print(f"running {scene.path} on the {args.plant} plant for {scene.simulation.duration:g} s", file=sys.stderr)
     result = simulation.run(scene, args.plant, progress=None if args.quiet else _progress)
     if not args.quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
-    summary = metrics.summarize(result)
-    output.write_json(out / "summary.json", summary)
-    output.write_npz(out / "trajectory.npz", result.trajectory.arrays())
-    plots.plot_paths(result.trajectory, scene.topology, out / "paths.png", title=f"{scene.name}: paths ({args.plant} plant)")
-    plots.plot_errors(result.trajectory, out / "errors.png", title=f"{scene.name}: configuration errors ({args.plant} plant)")
+    summary = _write_run(result, out)
     print(f"wrote {out}/summary.json, trajectory.npz, paths.png, errors.png")
-    print(
-        f"formation settle time: {_num(summary['formation_settle_time_s'], '.2f', ' s', 'never')}; "
-        + "; ".join(f"{n}: final error {_num(f['final_position_error_m'], '.2e', ' m')}" for n, f in summary["followers"].items())
-        + f"; real-time factor {_num(summary['real_time_factor'], '.1f')}"
-    )
+    print(_report(summary))
     if result.diverged:
         print(f"formation-mj: run diverged: {result.reason} (results so far written to {out})", file=sys.stderr)
         return 1
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    scene = load_scene(args.scene, tuple(args.set))
+    out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-validation")
+    print(f"validating {scene.path} on {', '.join(validation.VALIDATED_PLANTS)}", file=sys.stderr)
+    results, report = validation.validate(scene)
+    for plant, result in results.items():
+        print(_report(_write_run(result, _output_folder(out / plant))))
+    output.write_json(out / "validation.json", report)
+    plots.plot_overlay({p: r.trajectory for p, r in results.items()}, out / "paths_overlay.png",
+                       title=f"{scene.name}: paths on each plant")
+    for pair in report["pairs"]:
+        print(f"{pair['a']} vs {pair['b']}: max position deviation {pair['max_position_deviation_m']:.3e} m, "
+              f"rms {pair['rms_position_deviation_m']:.3e} m, max heading deviation {pair['max_heading_deviation_rad']:.3e} rad, "
+              f"settle-time difference {_num(pair['settle_time_difference_s'], '.2f', ' s')}")
+    print(f"wrote {out}/validation.json, paths_overlay.png and one folder per plant")
+    return 1 if any(r.diverged for r in results.values()) else 0
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    scene = load_scene(args.scene, tuple(args.set))
+    result = fluid.calibrate(scene)
+    speeds = scene.mujoco.calibration_speeds
+    print(f"fluid calibration of {scene.path} over |vx| <= {speeds[0]} m/s, |vy| <= {speeds[1]} m/s, "
+          f"|omega| <= {speeds[2]} rad/s (density {scene.mujoco.fluid_density} kg/m^3)")
+    print(f"fitted viscosity: {result.viscosity:.4g} Pa s")
+    print("type          C_blunt  C_slender  C_angular   residual surge  sway   yaw (RMS, relative)")
+    for name, fit in result.fits.items():
+        c, r = fit.coefficients, fit.relative_rms_residual
+        print(f"{name:12s} {c[0]:8.4f} {c[1]:10.4f} {c[2]:10.4f}   {r[0]:14.1%} {r[1]:6.1%} {r[2]:6.1%}")
+    if args.out:
+        out = _output_folder(Path(args.out))
+        output.write_json(out / "calibration.json", {
+            "scene": scene.name,
+            "viscosity_pa_s": result.viscosity,
+            "calibration_speeds": list(speeds),
+            "types": {
+                name: {
+                    "fluidcoef": fit.coefficients.tolist(),
+                    "relative_rms_residual": dict(zip(("surge", "sway", "yaw"), fit.relative_rms_residual.tolist())),
+                    "max_abs_residual": dict(zip(("surge_n", "sway_n", "yaw_nm"), fit.max_abs_residual.tolist())),
+                    "samples": fit.samples,
+                }
+                for name, fit in result.fits.items()
+            },
+        })
+        print(f"wrote {out}/calibration.json")
     return 0
 
 
@@ -71,6 +135,16 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a scene key, e.g. --set controller.epsilon=0 (TOML literal)")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.set_defaults(func=_cmd_run)
+    val = sub.add_parser("validate", help="run model, mujoco and mujoco-fluid and compare them")
+    val.add_argument("scene", help="scene file (TOML)")
+    val.add_argument("--out", help="output folder (default: runs/SCENE-validation)")
+    val.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scene key")
+    val.set_defaults(func=_cmd_validate)
+    cal = sub.add_parser("calibrate", help="fit mujoco-fluid's drag to the paper's damping and print the residuals")
+    cal.add_argument("scene", help="scene file (TOML)")
+    cal.add_argument("--out", help="also write calibration.json here")
+    cal.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scene key")
+    cal.set_defaults(func=_cmd_calibrate)
     return parser
 
 

@@ -1,16 +1,16 @@
 """Calibrating MuJoCo's ellipsoid fluid model on each hull to the paper's damping.
 
-MuJoCo's fluid force on an ellipsoid is linear in its coefficients
-``fluidcoef = (C_blunt, C_slender, C_angular, C_Kutta, C_Magnus)`` on top of the
+MuJoCo's fluid force on an ellipsoid is linear in the viscosity and in its coefficients
+``fluidcoef = (C_blunt, C_slender, C_angular, C_Kutta, C_Magnus)``, on top of the
 velocity-dependent added-mass terms, which no coefficient switches off. We keep
-``C_Kutta = C_Magnus = 0`` (the paper's model has no lift) and fit the three drag
-coefficients by non-negative least squares so that the drag matches the paper's
-damping ``-(d11 |vx|^a11 sgn vx, d22 |vy|^a22 sgn vy, d33 |w|^a33 sgn w)`` (N, N, N m)
-over the scene's operating speeds. MuJoCo itself evaluates every basis force
-(``mj_forward``), so the fit is of the engine's model, not of a re-derivation.
-
-The quadratic drag cannot match linear damping exactly; the relative residuals are
-reported per axis.
+``C_Kutta = C_Magnus = 0`` (the paper's model has no lift) and fit, by non-negative
+least squares over the scene's operating speeds, the three drag coefficients of every
+vessel type together with one viscosity for the scene (MuJoCo's viscous term is its
+only one linear in speed, and the paper's damping is linear at low speed) so that
+MuJoCo's drag matches the paper's damping
+``-(d11 |vx|^a11 sgn vx, d22 |vy|^a22 sgn vy, d33 |w|^a33 sgn w)`` (N, N, N m).
+MuJoCo itself evaluates every basis force (``mj_forward``), so the fit is of the
+engine's model, not of a re-derivation. The residuals are reported per axis.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from formation_mj.mjcf import compile_scene
 from formation_mj.scene import Scene
 from formation_mj.vessel import VesselModel
 
-__all__ = ["FluidFit", "calibrate", "fluid_coefficients"]
+__all__ = ["FluidCalibration", "FluidFit", "calibrate"]
 
 RANDOM_SAMPLES = 150
 AXIS_SAMPLES = 21
@@ -49,6 +49,18 @@ class FluidFit:
     samples: int
 
 
+@dataclasses.dataclass(frozen=True)
+class FluidCalibration:
+    """The scene's fitted viscosity (Pa s) and each vessel type's drag coefficients."""
+
+    viscosity: float
+    fits: dict[str, FluidFit]
+
+    @property
+    def coefficients(self) -> dict[str, np.ndarray]:
+        return {name: fit.coefficients for name, fit in self.fits.items()}
+
+
 def _samples(speeds: tuple[float, float, float]) -> np.ndarray:
     u, v, w = speeds
     lo = np.array([-ASTERN_FRACTION * u, -v, -w])
@@ -67,10 +79,10 @@ def _paper_damping(model: VesselModel, v: np.ndarray) -> np.ndarray:
     return -d * np.abs(v) ** np.array(model.damping.exponents) * np.sign(v)
 
 
-def _fluid_forces(scene: Scene, coefs: np.ndarray, vessel: int, v: np.ndarray) -> np.ndarray:
+def _fluid_forces(scene: Scene, coefs: np.ndarray, viscosity: float, vessel: int, v: np.ndarray) -> np.ndarray:
     """qfrc_fluid of ``vessel`` at heading 0 for each body velocity in v (n, 3)."""
     types = {t.type.name for t in scene.vessels}
-    compiled = compile_scene(scene, fluid_coefs={name: coefs for name in types})
+    compiled = compile_scene(scene, fluid=FluidCalibration(viscosity, {}), fluid_coefs={name: coefs for name in types})
     model, data = compiled.model, mujoco.MjData(compiled.model)
     data.qpos[compiled.qpos_index[vessel, 2]] = 0.0
     out = np.empty_like(v)
@@ -83,30 +95,34 @@ def _fluid_forces(scene: Scene, coefs: np.ndarray, vessel: int, v: np.ndarray) -
     return out
 
 
-def calibrate(scene: Scene) -> dict[str, FluidFit]:
-    """Fit each vessel type's drag coefficients (one representative vessel per type)."""
-    fits = {}
+def calibrate(scene: Scene) -> FluidCalibration:
+    """Fit the viscosity and every vessel type's drag (one representative vessel per type)."""
     v = _samples(scene.mujoco.calibration_speeds)
-    for type_name in dict.fromkeys(vessel.type.name for vessel in scene.vessels):
+    types = list(dict.fromkeys(vessel.type.name for vessel in scene.vessels))
+    blocks = []
+    for t, type_name in enumerate(types):
         i = next(k for k, vessel in enumerate(scene.vessels) if vessel.type.name == type_name)
         target = _paper_damping(scene.vessels[i].model, v)
-        base = _fluid_forces(scene, np.zeros(5), i, v)
-        basis = np.stack([_fluid_forces(scene, np.eye(5)[k], i, v) - base for k in range(3)], axis=-1)
-        scale = np.sqrt(np.mean(target**2, axis=0))  # weight each axis by its typical force
-        a = (basis / scale[None, :, None]).reshape(-1, 3)
-        b = (target / scale).ravel()
-        c, _ = nnls(a, b)
-        fitted = basis @ c
-        residual = fitted - target
+        base = _fluid_forces(scene, np.zeros(5), 0.0, i, v)
+        viscous = _fluid_forces(scene, np.zeros(5), 1.0, i, v) - base
+        drag = [_fluid_forces(scene, np.eye(5)[k], 0.0, i, v) - base for k in range(3)]
+        columns = np.zeros(v.shape + (1 + 3 * len(types),))
+        columns[..., 0] = viscous
+        for k in range(3):
+            columns[..., 1 + 3 * t + k] = drag[k]
+        blocks.append((type_name, target, columns))
+    # weight each type's axes by their typical force, so yaw moments count as much as forces
+    scales = [np.sqrt(np.mean(target**2, axis=0)) for _, target, _ in blocks]
+    a = np.concatenate([(cols / sc[None, :, None]).reshape(-1, cols.shape[-1]) for (_, _, cols), sc in zip(blocks, scales)])
+    b = np.concatenate([(target / sc).ravel() for (_, target, _), sc in zip(blocks, scales)])
+    x, _ = nnls(a, b)
+    fits = {}
+    for t, ((type_name, target, cols), sc) in enumerate(zip(blocks, scales)):
+        residual = cols @ x - target
         fits[type_name] = FluidFit(
-            coefficients=np.array([c[0], c[1], c[2], 0.0, 0.0]),
-            relative_rms_residual=np.sqrt(np.mean(residual**2, axis=0)) / scale,
+            coefficients=np.array([*x[1 + 3 * t : 4 + 3 * t], 0.0, 0.0]),
+            relative_rms_residual=np.sqrt(np.mean(residual**2, axis=0)) / sc,
             max_abs_residual=np.max(np.abs(residual), axis=0),
             samples=len(v),
         )
-    return fits
-
-
-def fluid_coefficients(scene: Scene) -> dict[str, np.ndarray]:
-    """``fluidcoef`` per vessel type for ``compile_scene``."""
-    return {name: fit.coefficients for name, fit in calibrate(scene).items()}
+    return FluidCalibration(float(x[0]), fits)

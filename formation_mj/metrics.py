@@ -38,6 +38,7 @@ def summarize(result: RunResult) -> dict:
     sim = scene.simulation
     # The last sample's input of a completed run is computed but never applied.
     applied = traj.inputs if result.diverged else traj.inputs[:-1]
+    saturated = traj.saturated if result.diverged else traj.saturated[:-1]
     followers = {}
     for i, name in enumerate(traj.followers):
         j = traj.names.index(name)
@@ -54,6 +55,7 @@ def summarize(result: RunResult) -> dict:
             "peak_surge_force_n": None if tau1 is None else tau1 * model.inertia.m11,
             "peak_yaw_moment_nm": None if tau2 is None else tau2 * model.inertia.m33,
             "low_speed_active_s": float(np.count_nonzero(traj.low_speed[:, i]) * sim.control_period),
+            "saturated_s": float(np.count_nonzero(saturated[:, j]) * sim.control_period),
         }
     settles = [f["settle_time_s"] for f in followers.values()]
     simulated = float(traj.time[-1])

@@ -80,18 +80,20 @@ def _vessel_spec(scene: Scene, i: int, fluid_coefs: dict[str, np.ndarray] | None
     return spec
 
 
-def compile_scene(scene: Scene, *, fluid_coefs: dict[str, np.ndarray] | None = None) -> CompiledScene:
-    """Compile a scene; with ``fluid_coefs`` (per vessel type) MuJoCo's fluid model is on.
+def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray] | None = None) -> CompiledScene:
+    """Compile a scene; with ``fluid`` (a ``fluid.FluidCalibration``) MuJoCo's fluid model is on.
 
-    Must not be called while a Python passive callback is installed (MuJoCo runs the
-    pipeline during compilation).
+    ``fluid_coefs`` overrides the calibration's per-type coefficients (for the fit itself).
+    MuJoCo runs the pipeline while compiling, and a Python passive callback makes that
+    fail, so any installed callback is lifted for the compilation and put back after.
     """
     world = mujoco.MjSpec.from_file(str(WORLD))
     world.option.timestep = scene.simulation.physics_step
     world.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    if fluid_coefs is not None:
+    if fluid is not None:
         world.option.density = scene.mujoco.fluid_density
-        world.option.viscosity = scene.mujoco.fluid_viscosity
+        world.option.viscosity = fluid.viscosity
+        fluid_coefs = fluid_coefs or fluid.coefficients
     q0, _ = scene.initial_state()
     for i, vessel in enumerate(scene.vessels):
         frame = world.worldbody.add_frame()
@@ -99,7 +101,12 @@ def compile_scene(scene: Scene, *, fluid_coefs: dict[str, np.ndarray] | None = N
     key = world.add_key()
     key.name = "initial"
     key.qpos = q0.ravel().tolist()
-    model = world.compile()
+    previous = mujoco.get_mjcb_passive()
+    mujoco.set_mjcb_passive(None)
+    try:
+        model = world.compile()
+    finally:
+        mujoco.set_mjcb_passive(previous)
     names = scene.names
     joints = [[model.joint(f"{n}/{j}").id for j in ("x", "y", "yaw")] for n in names]
     bodies = np.array([model.body(f"{n}/vessel").id for n in names])

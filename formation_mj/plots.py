@@ -14,7 +14,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 from formation_mj.simulation import Trajectory  # noqa: E402
 from formation_mj.topology import Topology  # noqa: E402
 
-__all__ = ["plot_paths", "plot_errors", "vessel_colours"]
+__all__ = ["plot_paths", "plot_errors", "plot_overlay", "vessel_colours"]
 
 HULL = np.array([[0.5, 0.0], [0.2, 0.18], [-0.5, 0.18], [-0.5, -0.18], [0.2, -0.18]])  # unit-length outline
 
@@ -77,6 +77,27 @@ def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("t (s)")
     axes[0].set_title(title or "Configuration errors of the followers", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)
+
+
+def plot_overlay(trajectories: dict[str, Trajectory], path: Path, *, title: str = "") -> None:
+    """The paths of one scene on several plants: one colour per vessel, one line style per plant."""
+    fig, ax = plt.subplots(figsize=(8, 6), dpi=150)
+    styles = ["-", "--", ":", "-."]
+    first = next(iter(trajectories.values()))
+    colours = vessel_colours(len(first.names))
+    for (plant, traj), style in zip(trajectories.items(), styles):
+        for i, name in enumerate(traj.names):
+            ax.plot(traj.poses[:, i, 0], traj.poses[:, i, 1], ls=style, color=colours[i], lw=1.3,
+                    label=f"{name}, {plant}")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+    ax.set_title(title or "Paths on each plant", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)

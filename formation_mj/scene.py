@@ -104,8 +104,8 @@ class MujocoSettings:
 
     collisions: bool  # hull-hull contacts
     fluid_density: float  # mujoco-fluid water density, kg/m^3
-    fluid_viscosity: float  # mujoco-fluid dynamic viscosity, Pa s
     calibration_speeds: tuple[float, float, float]  # fit range |vx| m/s, |vy| m/s, |omega| rad/s
+    # (the viscosity is fitted with the drag: formation_mj.fluid)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,6 +138,11 @@ class Scene:
     @property
     def models(self) -> tuple[VesselModel, ...]:
         return tuple(v.model for v in self.vessels)
+
+    @property
+    def input_limits(self) -> np.ndarray:
+        """Bounds on each vessel's |tau1| (m/s^2) and |tau2| (rad/s^2), shape (N, 2); inf = none."""
+        return np.array([v.type.input_limits for v in self.vessels])
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Initial poses q0 (N, 3) and body velocities v0 (N, 3)."""
@@ -317,17 +322,14 @@ def _vessel_types(top: _Table, folder: Path) -> dict[str, VesselType]:
 
 def _mujoco(top: _Table) -> MujocoSettings:
     t = top.table("mujoco", required=False)
-    speeds = t.get("calibration_speeds", "vec3", (0.5, 0.2, 0.6))
+    speeds = t.get("calibration_speeds", "vec3", (1.2, 0.4, 1.5))
     if not all(x > 0 for x in speeds):
         raise t.error(f"must be three positive speeds, got {list(speeds)}", "calibration_speeds")
     settings = MujocoSettings(
         collisions=t.get("collisions", "bool", False),
         fluid_density=_positive(t, "fluid_density_kg_m3", default=1000.0),
-        fluid_viscosity=t.get("fluid_viscosity_pa_s", "float", 0.0),
         calibration_speeds=speeds,
     )
-    if settings.fluid_viscosity < 0:
-        raise t.error(f"must be >= 0, got {settings.fluid_viscosity!r}", "fluid_viscosity_pa_s")
     t.finish()
     return settings
 

@@ -39,6 +39,7 @@ class Trajectory:
         formation_error: (K, F) ||p_i - p_bar_i||, m.
         psi: (K, F) Psi of (21), m/s^2.
         low_speed: (K, F) whether the reference's low-speed treatment was active.
+        saturated: (K, N) whether a commanded input exceeded its actuator limit.
     """
 
     names: tuple[str, ...]
@@ -53,6 +54,7 @@ class Trajectory:
     formation_error: np.ndarray
     psi: np.ndarray
     low_speed: np.ndarray
+    saturated: np.ndarray
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The fields as arrays, names included (for ``trajectory.npz``)."""
@@ -96,7 +98,8 @@ def make_plant(scene: Scene, plant: str) -> Plant:
         from formation_mj.plants.model import ModelPlant
 
         return ModelPlant(
-            scene.models, q0, v0, field, integrator=sim.integrator, step=sim.physics_step, rtol=sim.rtol, atol=sim.atol
+            scene.models, q0, v0, field, integrator=sim.integrator, step=sim.physics_step, rtol=sim.rtol, atol=sim.atol,
+            input_limits=scene.input_limits,
         )
     if plant in ("mujoco", "mujoco-fluid"):
         from formation_mj.plants.mujoco_plant import MujocoPlant
@@ -178,6 +181,7 @@ def run(
         followers=followers,
         time=times,
         formation_error=np.hypot(rec["errors"][..., 0], rec["errors"][..., 1]),
+        saturated=np.any(np.abs(rec["inputs"]) > scene.input_limits, axis=-1),
         **rec,
     )
     return RunResult(scene, plant, trajectory, wall, diverged, reason)

@@ -58,6 +58,7 @@ class ModelPlant:
         step: float = 0.005,
         rtol: float = 1e-10,
         atol: float = 1e-12,
+        input_limits: np.ndarray | None = None,
     ):
         self.coeffs = coefficients(list(models))
         self.disturbances = disturbances
@@ -65,6 +66,7 @@ class ModelPlant:
         self.step = step  # RK4 step, s
         self.rtol, self.atol = rtol, atol
         self.n = len(models)
+        self.input_limits = input_limits  # (N, 2) bounds on |tau|, like MuJoCo's ctrlrange
         q0 = np.asarray(q0, dtype=float)
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
         v0 = np.asarray(v0, dtype=float)
@@ -94,6 +96,8 @@ class ModelPlant:
         return np.concatenate([qdot, fleet_rhs(self.coeffs, q, qdot, tau, delta)])
 
     def advance(self, tau: np.ndarray, duration: float) -> None:
+        if self.input_limits is not None:
+            tau = np.clip(tau, -self.input_limits, self.input_limits)
         if self.integrator == "rk4":
             steps = max(1, round(duration / self.step))
             h = self.step

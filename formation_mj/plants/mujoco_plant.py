@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from formation_mj.disturbances import DisturbanceField
-from formation_mj.fluid import fluid_coefficients
+from formation_mj.fluid import calibrate
 from formation_mj.mjcf import CompiledScene, compile_scene
 from formation_mj.plants.base import PlantDiverged
 from formation_mj.plants.callback import passive_forces
@@ -43,7 +43,8 @@ class MujocoPlant:
     def __init__(self, scene: Scene, *, fluid: bool = False, compiled: CompiledScene | None = None):
         self.name = "mujoco-fluid" if fluid else "mujoco"
         self.fluid = fluid
-        self.compiled = compiled or compile_scene(scene, fluid_coefs=fluid_coefficients(scene) if fluid else None)
+        self.calibration = calibrate(scene) if fluid else None
+        self.compiled = compiled or compile_scene(scene, fluid=self.calibration)
         self.model = self.compiled.model
         self.data = mujoco.MjData(self.model)
         self.step = scene.simulation.physics_step

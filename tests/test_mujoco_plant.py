@@ -1,0 +1,201 @@
+"""The MuJoCo plants: models compile, the engine reproduces the paper's equations, the
+callback is process-safe, and the fluid plant still forms the triangle."""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from formation_mj import metrics, simulation
+from formation_mj.mjcf import WORLD, compile_scene
+from formation_mj.plants.base import PlantDiverged
+from formation_mj.plants.mujoco_plant import MujocoPlant
+from formation_mj.scene import load_scene
+from formation_mj.validation import validate
+from helpers import ROOT, paper_scene
+
+MODELS = sorted((ROOT / "models").rglob("*.xml"))
+SCENES = sorted((ROOT / "scenes").glob("*.toml"))
+
+
+def _no_warnings(data):
+    return {name: data.warning[int(v)].number for name, v in mujoco.mjtWarning.__members__.items()
+            if name != "mjNWARNING" and data.warning[int(v)].number}
+
+
+@pytest.fixture(autouse=True)
+def no_leaked_callback():
+    assert mujoco.get_mjcb_passive() is None
+    yield
+    assert mujoco.get_mjcb_passive() is None
+
+
+@pytest.mark.parametrize("path", MODELS, ids=[str(p.relative_to(ROOT)) for p in MODELS])
+def test_every_mjcf_compiles_and_steps_without_warning(path):
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    data.ctrl[:] = 0.1
+    mujoco.mj_step(model, data, 200)
+    assert not _no_warnings(data)
+    assert np.all(np.isfinite(data.qpos))
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.name for p in SCENES])
+@pytest.mark.parametrize("plant", ["mujoco", "mujoco-fluid"])
+def test_every_scene_compiles_and_steps_without_warning(path, plant):
+    scene = load_scene(path)
+    with MujocoPlant(scene, fluid=plant == "mujoco-fluid") as engine:
+        controller = simulation.network_controller(scene)
+        for k in range(50):
+            q, v = engine.state()
+            engine.advance(controller.step(k * scene.simulation.control_period, q, v).tau, scene.simulation.control_period)
+        assert not _no_warnings(engine.data)
+
+
+def test_compiled_scene_reads_mass_and_inertia_back_and_actuators_apply_scaled_inputs():
+    scene = paper_scene()
+    compiled = compile_scene(scene)
+    for i, vessel in enumerate(scene.vessels):
+        m = vessel.model.inertia
+        np.testing.assert_array_equal(compiled.inertia[i], [m.m11, m.m11, m.m33])
+    model, data = compiled.model, mujoco.MjData(compiled.model)
+    data.qpos[compiled.qpos_index[:, 2]] = [0.3, -1.2, 2.0]
+    tau = np.array([[0.5, -0.2], [1.0, 0.3], [-0.4, 0.7]])
+    data.ctrl[compiled.actuator_index] = tau * compiled.inertia[:, [0, 2]]
+    mujoco.mj_forward(model, data)
+    for i, theta in enumerate([0.3, -1.2, 2.0]):
+        m11, m33 = compiled.inertia[i, 0], compiled.inertia[i, 2]
+        expected = [m11 * tau[i, 0] * np.cos(theta), m11 * tau[i, 0] * np.sin(theta), m33 * tau[i, 1]]
+        np.testing.assert_allclose(data.qfrc_actuator[compiled.dof_index[i]], expected, rtol=1e-13, atol=1e-15)
+    # and the mass matrix is diag(m11, m11, m33) for every vessel
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    np.testing.assert_allclose(full, np.diag(compiled.inertia.ravel()), atol=0)
+
+
+def test_mujoco_plant_agrees_with_the_model_plant_over_the_paper_scene():
+    """Same integrator (RK4) and step: only round-off separates them (budget 1e-6 m)."""
+    _, report = validate(paper_scene(), plants=("model", "mujoco"))
+    (pair,) = report["pairs"]
+    assert (pair["a"], pair["b"]) == ("mujoco", "model")
+    assert pair["compared_s"] == pytest.approx(100.0)
+    assert pair["max_position_deviation_m"] <= 1e-6
+    assert pair["max_heading_deviation_rad"] <= 1e-6
+    assert pair["settle_time_difference_s"] == 0.0
+
+
+def test_disturbed_mujoco_plant_agrees_with_the_model_plant():
+    """The callback's disturbances are the same pure function of time as the model plant's."""
+    def edit(d):
+        d["simulation"]["duration_s"] = 10.0
+        d["disturbances"] = [
+            {"vessel": "vessel1", "axis": "y", "kind": "random", "bound": 0.05, "frequency_hz": 0.5},
+            {"vessel": "vessel2", "axis": "yaw", "kind": "sinusoid", "bound": 0.1, "frequency_hz": 0.3},
+            {"vessel": "vessel0", "axis": "x", "kind": "constant", "bound": 0.02},
+        ]
+    scene = paper_scene(edit)
+    model = simulation.run(scene, "model").trajectory
+    engine = simulation.run(scene, "mujoco").trajectory
+    np.testing.assert_allclose(engine.poses, model.poses, atol=1e-9)
+    assert np.max(np.abs(engine.poses - simulation.run(paper_scene(lambda d: d["simulation"].update(duration_s=10.0)),
+                                                       "mujoco").trajectory.poses)) > 1e-3  # they act
+
+
+def test_actuator_limits_saturate_both_plants_alike():
+    def edit(d):
+        d["simulation"]["duration_s"] = 5.0
+        d["vessel_types"]["nonlinear"]["surge_force_limit_n"] = 5.0
+        d["vessel_types"]["nonlinear"]["yaw_moment_limit_nm"] = 1.0
+    scene = paper_scene(edit)
+    runs = {p: simulation.run(scene, p) for p in ("model", "mujoco")}
+    np.testing.assert_allclose(runs["mujoco"].trajectory.poses, runs["model"].trajectory.poses, atol=1e-9)
+    summary = metrics.summarize(runs["mujoco"])
+    assert summary["followers"]["vessel2"]["saturated_s"] > 0.1
+    assert summary["followers"]["vessel1"]["saturated_s"] == 0.0
+
+
+def test_callback_is_restored_after_an_exception_inside_a_run(monkeypatch):
+    sentinel_calls = []
+
+    def sentinel(model, data):
+        sentinel_calls.append(1)
+
+    mujoco.set_mjcb_passive(sentinel)
+    try:
+        scene = paper_scene(lambda d: d["simulation"].update(duration_s=2.0))
+        calls = {"n": 0}
+        original = MujocoPlant._passive
+
+        def failing(self, model, data):
+            calls["n"] += 1
+            if calls["n"] > 100:
+                raise RuntimeError("boom")
+            original(self, model, data)
+
+        monkeypatch.setattr(MujocoPlant, "_passive", failing)
+        with pytest.raises(RuntimeError, match="boom"):
+            simulation.run(scene, "mujoco")
+        assert mujoco.get_mjcb_passive() is sentinel
+    finally:
+        mujoco.set_mjcb_passive(None)
+
+
+def test_two_plants_in_one_process_do_not_cross_talk():
+    """Interleaved steps of two MuJoCo plants (one disturbed) give each its solo trajectory."""
+    quiet = paper_scene(lambda d: d["simulation"].update(duration_s=3.0))
+
+    def disturbed_edit(d):
+        d["simulation"]["duration_s"] = 3.0
+        d["disturbances"] = [{"vessel": "vessel1", "axis": "x", "kind": "constant", "bound": 0.3}]
+    disturbed = paper_scene(disturbed_edit)
+    solo = {name: simulation.run(scene, "mujoco").trajectory.poses for name, scene in (("a", quiet), ("b", disturbed))}
+    plants = {"a": MujocoPlant(quiet), "b": MujocoPlant(disturbed)}
+    controllers = {"a": simulation.network_controller(quiet), "b": simulation.network_controller(disturbed)}
+    poses = {"a": [], "b": []}
+    h = quiet.simulation.control_period
+    with plants["a"], plants["b"]:
+        for k in range(quiet.simulation.control_steps + 1):
+            for name in ("a", "b"):
+                q, v = plants[name].state()
+                poses[name].append(q)
+                if k < quiet.simulation.control_steps:
+                    plants[name].advance(controllers[name].step(k * h, q, v).tau, h)
+    for name in ("a", "b"):
+        np.testing.assert_array_equal(np.array(poses[name]), solo[name])
+
+
+def test_unstable_run_stops_with_a_clear_message():
+    """Gains far beyond what RK4 at this step can integrate blow the state up."""
+    def edit(d):
+        d["simulation"].update(duration_s=5.0, physics_step_s=0.05, control_period_s=0.05)
+        d["controller"].update(k1=400.0, lambda1=300.0, lambda2=300.0)
+    result = simulation.run(paper_scene(edit), "mujoco")
+    assert result.diverged
+    assert "MuJoCo warning" in result.reason or "non-finite" in result.reason
+    assert metrics.summarize(result)["diverged"] is True
+
+
+def test_plant_outside_its_context_refuses_to_step():
+    plant = MujocoPlant(paper_scene())
+    with pytest.raises(RuntimeError, match="context manager"):
+        plant.advance(np.zeros((3, 2)), 0.01)
+
+
+def test_mujoco_fluid_still_forms_the_triangle():
+    """Physics the controller was not designed on (calibrated drag, MuJoCo's own added-mass
+    terms, sway inertia m11): the run stays bounded and every follower ends within 0.5 m of
+    its slot, a quarter of the 2 m spacing (README, "mujoco-fluid", gives the numbers)."""
+    result = simulation.run(paper_scene(), "mujoco-fluid")
+    assert not result.diverged
+    summary = metrics.summarize(result)
+    for name, follower in summary["followers"].items():
+        assert follower["final_position_error_m"] < 0.5, name
+    p = result.trajectory.poses[-1, :, :2]
+    np.testing.assert_allclose(p[1] - p[0], [-1.0, -1.0], atol=0.5)
+    np.testing.assert_allclose(p[2] - p[0], [1.0, -1.0], atol=0.5)
+
+
+def test_world_file_is_where_the_compiler_expects_it():
+    assert WORLD.is_file() and WORLD.parent.parent == ROOT / "models"
+    assert isinstance(Path(WORLD), Path)
