@@ -31,6 +31,19 @@ def _hull(pose: np.ndarray, length: float) -> np.ndarray:
     return np.stack([pose[0] + c * pts[:, 0] - s * pts[:, 1], pose[1] + s * pts[:, 0] + c * pts[:, 1]], axis=1)
 
 
+def _finish_map(fig, ax, path: Path, title: str) -> None:
+    """Equal axes in metres, legend outside on the right, saved without a timestamp."""
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)
+
+
 def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: int = 6, title: str = "") -> None:
     """Every vessel's path with the formation (hulls and links) at evenly spaced instants."""
     fig, ax = plt.subplots(figsize=(8, 6), dpi=150)
@@ -52,15 +65,7 @@ def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: i
     for i, name in enumerate(traj.names):
         role = "leader" if name == topology.leader else "follower"
         ax.plot(xy[:, i, 0], xy[:, i, 1], color=colours[i], lw=1.3, label=f"{name} ({role})", zorder=2)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.grid(True, lw=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
-    ax.set_title(title or "Paths of the vessels in formation (hulls and links at equal intervals)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    _finish_map(fig, ax, path, title or "Paths of the vessels in formation (hulls and links at equal intervals)")
 
 
 def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
@@ -92,12 +97,4 @@ def plot_overlay(trajectories: dict[str, Trajectory], path: Path, *, title: str 
         for i, name in enumerate(traj.names):
             ax.plot(traj.poses[:, i, 0], traj.poses[:, i, 1], ls=style, color=colours[i], lw=1.3,
                     label=f"{name}, {plant}")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.grid(True, lw=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
-    ax.set_title(title or "Paths on each plant", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    _finish_map(fig, ax, path, title or "Paths on each plant (lines of identical runs coincide)")
