@@ -1,5 +1,11 @@
 """formation-mj: a MuJoCo testbed for decentralized formation control of surface vessels."""
 
+import os as _os
+
+if "MUJOCO_GL" not in _os.environ:  # headless by default; a user's own MUJOCO_GL is respected
+    _os.environ["MUJOCO_GL"] = "egl"
+    _os.environ["_FORMATION_MJ_GL_DEFAULTED"] = "1"
+
 from formation_mj.controller import ControllerSingularity, FollowerController, Gains
 from formation_mj.reference import ReferenceOptions, ReferenceSingularity
 from formation_mj.scene import Scene, SceneError, load_scene

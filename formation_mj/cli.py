@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from formation_mj import fluid, metrics, output, plots, simulation, validation
+from formation_mj import metrics, output, plots, simulation
 from formation_mj.scene import SceneError, load_scene
 
 __all__ = ["main"]
@@ -69,13 +69,61 @@ def _cmd_run(args: argparse.Namespace) -> int:
     summary = _write_run(result, out)
     print(f"wrote {out}/summary.json, trajectory.npz, paths.png, errors.png")
     print(_report(summary))
+    if args.video:
+        _render(scene, result.trajectory, out / "video.mp4", args)
     if result.diverged:
         print(f"formation-mj: run diverged: {result.reason} (results so far written to {out})", file=sys.stderr)
         return 1
     return 0
 
 
+def _video_options(args: argparse.Namespace):
+    from formation_mj.video import VideoOptions
+
+    try:
+        return VideoOptions(fps=args.fps, width=args.width, height=args.height, camera=args.camera,
+                            trail_s=args.trail_s, speed=args.speed)
+    except ValueError as exc:
+        raise SceneError(f"video options: {exc}") from None
+
+
+def _render(scene, trajectory, path: Path, args: argparse.Namespace) -> None:
+    import time
+
+    from formation_mj.video import render_video
+
+    options = _video_options(args)
+    start = time.perf_counter()
+    frames = render_video(scene, trajectory, path, options, progress=None if args.quiet else _progress)
+    wall = time.perf_counter() - start
+    print(f"wrote {path}: {frames} frames at {options.fps:g} frames/s, {options.width}x{options.height}, "
+          f"{args.camera} camera ({frames / wall:.1f} frames/s rendered and encoded)")
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from formation_mj.simulation import Trajectory
+
+    run = Path(args.run)
+    try:
+        summary = json.loads((run / "summary.json").read_text())
+        arrays = np.load(run / "trajectory.npz")
+        trajectory = Trajectory.from_arrays(arrays)
+    except (OSError, ValueError, KeyError) as exc:
+        raise SceneError(f"{run}: not a finished run (summary.json and trajectory.npz): {exc}") from None
+    scene = load_scene(summary["scene_file"], tuple(summary.get("scene_overrides", ())))
+    if scene.names != trajectory.names:
+        raise SceneError(f"{run}: trajectory vessels {trajectory.names} do not match {scene.path} {scene.names}")
+    _render(scene, trajectory, Path(args.out) if args.out else run / "video.mp4", args)
+    return 0
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from formation_mj import validation
+
     scene = load_scene(args.scene, tuple(args.set))
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-validation")
     print(f"validating {scene.path} on {', '.join(validation.VALIDATED_PLANTS)}", file=sys.stderr)
@@ -94,6 +142,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from formation_mj import fluid
+
     scene = load_scene(args.scene, tuple(args.set))
     result = fluid.calibrate(scene)
     speeds = scene.mujoco.calibration_speeds
@@ -124,6 +174,17 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _video_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("video")
+    group.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    group.add_argument("--width", type=int, default=640, help="pixels (default 640)")
+    group.add_argument("--height", type=int, default=360, help="pixels (default 360)")
+    group.add_argument("--camera", choices=("follow", "overview", "top"), default="follow",
+                       help="follow the formation (default), overview of the whole run, or the model's top camera")
+    group.add_argument("--trail-s", type=float, default=30.0, help="trail length in simulated s (0: whole path)")
+    group.add_argument("--speed", type=float, default=1.0, help="simulated seconds per video second")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="formation-mj", description="Formation-control testbed for underactuated surface vessels.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -134,7 +195,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scene key, e.g. --set controller.epsilon=0 (TOML literal)")
     run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.add_argument("--video", action="store_true", help="also write DIR/video.mp4 (headless, EGL)")
+    _video_arguments(run)
     run.set_defaults(func=_cmd_run)
+    ren = sub.add_parser("render", help="render DIR/video.mp4 from a finished run's trajectory")
+    ren.add_argument("run", help="a run folder (with summary.json and trajectory.npz)")
+    ren.add_argument("--out", help="video file (default: RUN/video.mp4)")
+    ren.add_argument("--quiet", action="store_true", help="no progress line")
+    _video_arguments(ren)
+    ren.set_defaults(func=_cmd_render)
     val = sub.add_parser("validate", help="run model, mujoco and mujoco-fluid and compare them")
     val.add_argument("scene", help="scene file (TOML)")
     val.add_argument("--out", help="output folder (default: runs/SCENE-validation)")
@@ -151,6 +220,14 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if args.command == "render" or getattr(args, "video", False):
+            from formation_mj.gl import RenderingUnavailable, select_backend
+
+            try:
+                select_backend()  # before anything imports mujoco
+            except RenderingUnavailable as exc:
+                print(f"formation-mj: error: cannot render: {exc}", file=sys.stderr)
+                return 3
         return args.func(args)
     except SceneError as exc:
         print(f"formation-mj: error: {exc}", file=sys.stderr)

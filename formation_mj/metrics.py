@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from formation_mj.simulation import RunResult
@@ -61,7 +63,8 @@ def summarize(result: RunResult) -> dict:
     simulated = float(traj.time[-1])
     return {
         "scene": scene.name,
-        "scene_file": scene.path,
+        "scene_file": str(Path(scene.path).resolve()),
+        "scene_overrides": list(scene.overrides),
         "plant": result.plant,
         "integrator": sim.integrator,
         "physics_step_s": sim.physics_step,

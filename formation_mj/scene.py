@@ -130,6 +130,7 @@ class Scene:
     leader: LeaderSpec
     disturbances: tuple[DisturbanceSpec, ...]
     mujoco: MujocoSettings
+    overrides: tuple[str, ...] = ()  # the --set KEY=VALUE assignments applied on top of the file
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -496,4 +497,4 @@ def load_scene(path: str | Path, overrides: tuple[str, ...] = ()) -> Scene:
         raise SceneError(f"{file}: not valid TOML: {exc}") from None
     for assignment in overrides:
         _override(data, assignment, file)
-    return parse_scene(data, file)
+    return dataclasses.replace(parse_scene(data, file), overrides=tuple(overrides))

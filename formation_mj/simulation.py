@@ -56,6 +56,12 @@ class Trajectory:
     low_speed: np.ndarray
     saturated: np.ndarray
 
+    @classmethod
+    def from_arrays(cls, arrays) -> "Trajectory":
+        """The inverse of ``arrays`` (e.g. from ``np.load('trajectory.npz')``)."""
+        fields = {f.name: np.asarray(arrays[f.name]) for f in dataclasses.fields(cls) if f.name not in ("names", "followers")}
+        return cls(names=tuple(str(n) for n in arrays["names"]), followers=tuple(str(n) for n in arrays["followers"]), **fields)
+
     def arrays(self) -> dict[str, np.ndarray]:
         """The fields as arrays, names included (for ``trajectory.npz``)."""
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}

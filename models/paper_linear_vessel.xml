@@ -22,7 +22,8 @@
   </default>
 
   <asset>
-    <material name="deck" rgba="0.92 0.92 0.9 1"/>
+    <material name="paint" rgba="1 1 1 1" specular="0.15" shininess="0.2"/>
+    <material name="deck" rgba="0.92 0.92 0.9 1" specular="0.1"/>
     <material name="trim" rgba="0.15 0.15 0.18 1"/>
   </asset>
 
@@ -34,7 +35,7 @@
       <inertial pos="0 0 0" mass="1.412" diaginertia="0.354 0.354 0.354"/>
       <!-- 0.38 m long, 0.12 m beam: displaced volume of the ellipsoid ~ 1.4 l -->
       <geom name="hull" class="hull" size="0.19 0.06 0.03"/>
-      <geom name="hull_visual" class="visual" type="ellipsoid" size="0.19 0.06 0.03" rgba="0.8 0.2 0.2 1"/>
+      <geom name="hull_visual" class="visual" type="ellipsoid" material="paint" size="0.19 0.06 0.03" rgba="0.8 0.2 0.2 1"/>
       <geom name="deckhouse" class="visual" type="box" size="0.045 0.03 0.018" pos="-0.03 0 0.035" material="deck"/>
       <geom name="bow" class="visual" type="sphere" size="0.012" pos="0.16 0 0.028" material="trim"/>
       <site name="thrust" pos="-0.19 0 0"/>

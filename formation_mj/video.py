@@ -1,0 +1,238 @@
+"""Formation videos rendered headless from a run's trajectory.
+
+Each frame poses the compiled scene at the frame's time (poses linearly interpolated
+between control samples), renders it with ``mujoco.Renderer`` from a top-down camera
+and adds what a formation researcher looks for: each vessel's trail, each follower's
+desired slot p_bar_i (a disc in its colour), the communication links (grey lines,
+follower to neighbour), the time and each follower's formation error. mediapy writes
+the MP4 with the ffmpeg binary of the imageio-ffmpeg package.
+
+Import this module only after ``formation_mj.gl.select_backend`` (or with MUJOCO_GL set):
+MuJoCo fixes its OpenGL backend at import.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterator
+from pathlib import Path
+
+import imageio_ffmpeg
+import mediapy
+import mujoco
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from formation_mj.mjcf import CompiledScene, compile_scene, vessel_rgba
+from formation_mj.scene import Scene
+from formation_mj.simulation import Trajectory
+
+__all__ = ["VideoOptions", "FrameRenderer", "render_video", "CAMERAS"]
+
+CAMERAS = ("follow", "overview", "top")
+TRAIL_POINTS_PER_S = 1.0  # trail vertices per simulated second (each is a line geom)
+SLOT_RADIUS_M = 0.08
+WATER_Z = 0.002  # overlays float just above the water plane, m
+
+
+@dataclasses.dataclass(frozen=True)
+class VideoOptions:
+    """What a video looks like."""
+
+    fps: float = 30.0  # frames per second of video
+    width: int = 640  # px
+    height: int = 360  # px
+    camera: str = "follow"  # "follow" the formation, "overview" of the whole run, or the MJCF "top" camera
+    trail_s: float = 30.0  # trail length, s of simulated time (0: the whole path so far)
+    speed: float = 1.0  # simulated seconds per video second
+    margin: float = 1.4  # follow camera: view size over the formation's extent
+
+    def __post_init__(self) -> None:
+        if self.camera not in CAMERAS:
+            raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, got {self.camera!r}")
+        for name in ("fps", "width", "height", "speed", "margin"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if self.trail_s < 0:
+            raise ValueError(f"trail_s must be >= 0, got {self.trail_s!r}")
+
+
+def _font(size: int) -> ImageFont.ImageFont:
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow without FreeType
+        return ImageFont.load_default()
+
+
+class FrameRenderer:
+    """Renders frames of one trajectory; use as a context manager (it owns a GL context)."""
+
+    def __init__(self, scene: Scene, trajectory: Trajectory, options: VideoOptions = VideoOptions(),
+                 compiled: CompiledScene | None = None):
+        self.scene, self.traj, self.options = scene, trajectory, options
+        self.compiled = compiled or compile_scene(scene)
+        self.model = self.compiled.model
+        self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, options.width)
+        self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, options.height)
+        self.data = mujoco.MjData(self.model)
+        self.renderer = mujoco.Renderer(self.model, options.height, options.width)
+        for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX", "mjRND_HAZE"):  # nothing to see top-down
+            self.renderer.scene.flags[getattr(mujoco.mjtRndFlag, flag)] = 0
+        self.camera = mujoco.MjvCamera()
+        if options.camera == "top":
+            self.camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            self.camera.fixedcamid = self.model.camera("top").id
+        else:
+            self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+            self.camera.elevation, self.camera.azimuth = -90.0, 90.0  # x right, y up on screen
+        self._fovy = math.radians(self.model.vis.global_.fovy)
+        self._distance: float | None = None
+        names = trajectory.names
+        self._index = {name: i for i, name in enumerate(names)}
+        self._links = [(self._index[l.follower], self._index[l.neighbour]) for l in scene.topology.links if l.weight > 0]
+        self._followers = [self._index[name] for name in trajectory.followers]
+        self._rgba = np.array([vessel_rgba(i) for i in range(len(names))], dtype=np.float32)
+        self._font = _font(max(12, options.height // 24))
+        self._slots = trajectory.poses[:, self._followers, :2] - trajectory.errors[..., :2]  # p_bar_i, (K, F, 2)
+        xy = np.concatenate([trajectory.poses[..., :2].reshape(-1, 2), self._slots.reshape(-1, 2)])
+        self._overview = (0.5 * (xy.min(axis=0) + xy.max(axis=0)), xy.max(axis=0) - xy.min(axis=0))
+
+    def __enter__(self) -> "FrameRenderer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.renderer.close()
+
+    @property
+    def frame_times(self) -> np.ndarray:
+        """Simulated time of every frame, s."""
+        count = int(math.floor(self.traj.time[-1] * self.options.fps / self.options.speed + 1e-9)) + 1
+        return np.arange(count) * self.options.speed / self.options.fps
+
+    def _sample(self, t: float) -> tuple[np.ndarray, np.ndarray, int]:
+        """Poses (N, 3) and slots (F, 2) at time t, and the last sample index at or before t."""
+        times = self.traj.time
+        k = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1))
+        if k == len(times) - 1:
+            return self.traj.poses[k], self._slots[k], k
+        a = (t - times[k]) / (times[k + 1] - times[k])
+        poses = (1 - a) * self.traj.poses[k] + a * self.traj.poses[k + 1]
+        return poses, (1 - a) * self._slots[k] + a * self._slots[k + 1], k
+
+    def _aim(self, poses: np.ndarray, slots: np.ndarray) -> None:
+        if self.options.camera == "top":
+            return
+        aspect = self.options.width / self.options.height
+        if self.options.camera == "overview":
+            centre, size = self._overview
+            size = size * 1.1 + 1.0
+        else:
+            xy = np.concatenate([poses[:, :2], slots])
+            centre = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
+            size = (xy.max(axis=0) - xy.min(axis=0)) * self.options.margin + 1.0
+        half_height = 0.5 * max(size[1], size[0] / aspect)
+        distance = half_height / math.tan(0.5 * self._fovy)
+        # smooth zoom (time constant ~1 s of video) so the picture does not breathe
+        if self._distance is None or self.options.camera == "overview":
+            self._distance = distance
+        else:
+            self._distance += (distance - self._distance) * min(1.0, 1.0 / self.options.fps)
+            self._distance = max(self._distance, distance * 0.8)
+        self.camera.lookat[:] = [centre[0], centre[1], 0.0]
+        self.camera.distance = self._distance
+
+    def _add_geom(self, kind: int, size, pos, rgba, mat=None) -> mujoco.MjvGeom | None:
+        scn = self.renderer.scene
+        if scn.ngeom >= scn.maxgeom:
+            return None
+        geom = scn.geoms[scn.ngeom]
+        mujoco.mjv_initGeom(geom, kind, np.asarray(size, float), np.asarray(pos, float),
+                            (np.eye(3) if mat is None else mat).ravel(), np.asarray(rgba, np.float32))
+        scn.ngeom += 1
+        return geom
+
+    def _add_line(self, a, b, rgba, width: float) -> None:
+        geom = self._add_geom(mujoco.mjtGeom.mjGEOM_LINE, [0, 0, 0], [0, 0, 0], rgba)
+        if geom is not None:
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_LINE, width,
+                                 np.array([a[0], a[1], WATER_Z]), np.array([b[0], b[1], WATER_Z]))
+
+    def _overlays(self, t: float, poses: np.ndarray, slots: np.ndarray, k: int) -> None:
+        times, traj = self.traj.time, self.traj
+        start = 0 if self.options.trail_s == 0 else int(np.searchsorted(times, t - self.options.trail_s))
+        stride = max(1, int(round(1.0 / (TRAIL_POINTS_PER_S * (times[1] - times[0]))))) if len(times) > 1 else 1
+        picks = list(range(start, k + 1, stride)) + [k]
+        for i in range(len(traj.names)):
+            pts = [traj.poses[j, i, :2] for j in picks] + [poses[i, :2]]
+            colour = self._rgba[i] * np.array([1, 1, 1, 0.9], np.float32)
+            for a, b in zip(pts[:-1], pts[1:]):
+                if np.any(a != b):
+                    self._add_line(a, b, colour, 2.0)
+        for i, j in self._links:
+            self._add_line(poses[i, :2], poses[j, :2], [0.85, 0.85, 0.85, 0.8], 1.5)
+        for f, i in enumerate(self._followers):
+            rgba = self._rgba[i].copy()
+            rgba[3] = 0.45
+            self._add_geom(mujoco.mjtGeom.mjGEOM_CYLINDER, [SLOT_RADIUS_M, SLOT_RADIUS_M, 0.001],
+                           [slots[f, 0], slots[f, 1], WATER_Z], rgba)
+
+    def _caption(self, frame: np.ndarray, t: float, k: int) -> np.ndarray:
+        """Time and each follower's formation error, drawn in a small box (cheap) at top left."""
+        line = getattr(self._font, "size", 11) + 4
+        rows = [(f"t = {t:6.2f} s", (255, 255, 255))]
+        for f, i in enumerate(self._followers):
+            rows.append((f"{self.traj.names[i]}: |p - p_bar| = {self.traj.formation_error[k, f]:.3f} m",
+                         tuple(int(255 * c) for c in self._rgba[i, :3])))
+        height = min(frame.shape[0], 8 + line * len(rows))
+        width = min(frame.shape[1], 12 + int(0.62 * line * max(len(text) for text, _ in rows)))
+        box = Image.fromarray((frame[:height, :width] * 0.35).astype(np.uint8))  # dark panel behind the text
+        draw = ImageDraw.Draw(box)
+        for row, (text, colour) in enumerate(rows):
+            draw.text((8, 4 + line * row), text, fill=colour, font=self._font)
+        frame[:height, :width] = np.asarray(box)
+        return frame
+
+    def render(self, t: float) -> np.ndarray:
+        """The frame at simulated time t: (height, width, 3) uint8."""
+        poses, slots, k = self._sample(t)
+        self.data.qpos[self.compiled.qpos_index] = poses
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
+        self._aim(poses, slots)
+        self.renderer.update_scene(self.data, self.camera)
+        self._overlays(t, poses, slots, k)
+        return self._caption(self.renderer.render(), t, k)
+
+    def frames(self) -> Iterator[np.ndarray]:
+        for t in self.frame_times:
+            yield self.render(float(t))
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Pixel (column, row) of world points (n, 3) in the last rendered frame."""
+        cam = self.renderer.scene.camera[0]
+        pos, forward, up = np.array(cam.pos), np.array(cam.forward), np.array(cam.up)
+        right = np.cross(forward, up)
+        rel = np.asarray(points, float) - pos
+        depth = rel @ forward
+        x = (rel @ right) / depth * cam.frustum_near
+        y = (rel @ up) / depth * cam.frustum_near
+        half_h = 0.5 * (cam.frustum_top - cam.frustum_bottom)
+        half_w = half_h * self.options.width / self.options.height
+        col = (x - cam.frustum_center + half_w) / (2 * half_w) * self.options.width
+        row = (half_h - (y - 0.5 * (cam.frustum_top + cam.frustum_bottom))) / (2 * half_h) * self.options.height
+        return np.stack([col, row], axis=-1)
+
+
+def render_video(scene: Scene, trajectory: Trajectory, path: Path, options: VideoOptions = VideoOptions(),
+                 *, progress=None) -> int:
+    """Write ``path`` (MP4, H.264); returns the number of frames."""
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    with FrameRenderer(scene, trajectory, options) as frames:
+        times = frames.frame_times
+        with mediapy.VideoWriter(path, shape=(options.height, options.width), fps=options.fps) as writer:
+            for n, t in enumerate(times):
+                writer.add_image(frames.render(float(t)))
+                if progress is not None and n % max(1, len(times) // 100) == 0:
+                    progress(float(t), float(times[-1]))
+    return len(times)

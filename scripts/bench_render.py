@@ -1,0 +1,85 @@
+"""Rendering benchmark: frames per second rendered, and a paper-scene video end to end.
+
+    python scripts/bench_render.py [--quick] [--json FILE]
+
+Prints, measured in this one run: frames/s of FrameRenderer.render alone (no encoding)
+at 640x360, and the wall time of `formation-mj run scenes/paper_triangle.toml --video`
+(simulation on the mujoco plant, rendering and H.264 encoding of 30 frames/s video),
+with its ratio to the simulated duration. --quick renders a 20 s scene instead of 100 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import formation_mj  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
+from formation_mj.gl import select_backend
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = ROOT / "scenes" / "paper_triangle.toml"
+
+
+def render_rate(duration: float, frames: int) -> float:
+    import mujoco
+
+    from formation_mj import simulation
+    from formation_mj.scene import load_scene
+    from formation_mj.video import FrameRenderer, VideoOptions
+
+    scene = load_scene(SCENE, (f"simulation.duration_s={duration}",))
+    traj = simulation.run(scene, "model").trajectory
+    with FrameRenderer(scene, traj, VideoOptions()) as renderer:
+        for t in range(5):
+            renderer.render(float(t))  # warm up
+        start = time.perf_counter()
+        for n in range(frames):
+            renderer.render(n / 30.0 % duration)
+        rate = frames / (time.perf_counter() - start)
+    return rate, mujoco.__version__
+
+
+def end_to_end(duration: float) -> float:
+    with tempfile.TemporaryDirectory() as out:
+        command = [sys.executable, "-m", "formation_mj.cli", "run", str(SCENE), "--video", "--quiet", "--out", out,
+                   "--set", f"simulation.duration_s={duration}"]
+        start = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True)
+        return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a 20 s video instead of 100 s")
+    parser.add_argument("--json", help="write the figures here")
+    args = parser.parse_args()
+    backend = select_backend()
+    duration = 20.0 if args.quick else 100.0
+    rate, version = render_rate(duration, 150 if args.quick else 600)
+    wall = end_to_end(duration)
+    figures = {
+        "backend": backend,
+        "mujoco": version,
+        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}",
+        "render_fps_640x360": rate,
+        "video_duration_s": duration,
+        "video_fps": 30,
+        "end_to_end_s": wall,
+        "end_to_end_over_duration": wall / duration,
+    }
+    print(f"backend {backend}, mujoco {version}")
+    print(f"rendering 640x360 with overlays: {rate:.1f} frames/s (target >= 60)")
+    print(f"run --video of a {duration:g} s paper scene at 30 frames/s: {wall:.1f} s end to end "
+          f"({wall / duration:.2f} s per simulated s; target for 100 s: <= 90 s)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,113 @@
+"""Headless formation videos: frames show the vessels where they are; the MP4 decodes."""
+
+import json
+
+import imageio_ffmpeg
+import mujoco
+import numpy as np
+import pytest
+
+from formation_mj import gl, simulation
+from formation_mj.cli import main
+from formation_mj.mjcf import PALETTE
+from helpers import PAPER_SCENE, paper_scene
+
+
+@pytest.fixture(scope="module")
+def gl_available():
+    try:
+        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
+        with mujoco.Renderer(model, 16, 16) as renderer:
+            renderer.render()
+    except Exception as exc:  # noqa: BLE001 - any failure to start GL means: skip
+        pytest.skip(f"no OpenGL backend starts here ({type(exc).__name__}: {exc})")
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    scene = paper_scene(lambda d: d["simulation"].update(duration_s=6.0))
+    return scene, simulation.run(scene, "model").trajectory
+
+
+def test_frames_are_not_blank_and_show_each_vessel_at_its_projected_pixel(gl_available, short_run):
+    from formation_mj.video import FrameRenderer, VideoOptions
+
+    scene, traj = short_run
+    with FrameRenderer(scene, traj, VideoOptions(width=640, height=360)) as frames:
+        for t in (0.0, 4.0):
+            image = frames.render(t)
+            assert image.shape == (360, 640, 3) and image.dtype == np.uint8
+            assert image.std() > 5  # not a blank frame
+            k = int(round(t / scene.simulation.control_period))
+            pixels = frames.project(np.c_[traj.poses[k, :, :2], np.full(len(traj.names), 0.03)])
+            for i, (col, row) in enumerate(pixels):
+                assert 0 <= col < 640 and 0 <= row < 360
+                patch = image[int(row) - 1 : int(row) + 2, int(col) - 1 : int(col) + 2].reshape(-1, 3) / 255.0
+                distances = [np.min(np.linalg.norm(patch - np.array(c), axis=1)) for c in PALETTE[: len(traj.names)]]
+                assert int(np.argmin(distances)) == i, f"vessel {i} at t = {t}: colours {patch.mean(axis=0)}"
+
+
+def test_video_of_a_run_decodes_with_the_expected_frames(gl_available, short_run, tmp_path):
+    from formation_mj.video import VideoOptions, render_video
+
+    scene, traj = short_run
+    path = tmp_path / "video.mp4"
+    count = render_video(scene, traj, path, VideoOptions(fps=10, width=320, height=180))
+    assert count == 61  # 6 s at 10 frames/s, both ends
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(path))
+    assert frames == 61
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    assert meta["size"] == (320, 180) and meta["fps"] == 10
+    first = np.frombuffer(next(reader), np.uint8).reshape(180, 320, 3)
+    assert first.std() > 5
+
+
+def test_run_with_video_and_render_from_the_run_folder(gl_available, tmp_path):
+    out = tmp_path / "run"
+    args = ["--fps", "5", "--width", "320", "--height", "180", "--quiet"]
+    assert main(["run", str(PAPER_SCENE), "--plant", "model", "--out", str(out), "--video",
+                 "--set", "simulation.duration_s=3.0", *args]) == 0
+    assert imageio_ffmpeg.count_frames_and_secs(str(out / "video.mp4"))[0] == 16
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scene_overrides"] == ["simulation.duration_s=3.0"]
+    assert main(["render", str(out), "--out", str(tmp_path / "again.mp4"), "--camera", "overview", *args]) == 0
+    assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "again.mp4"))[0] == 16
+
+
+def test_render_of_a_folder_without_a_run_is_a_clear_error(tmp_path, capsys):
+    assert main(["render", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a finished run" in err[0]
+
+
+def test_backend_falls_back_to_osmesa_with_a_message(monkeypatch, capsys):
+    monkeypatch.setattr(gl, "_mujoco_imported", lambda: False)
+    monkeypatch.setattr(gl, "_starts", lambda backend: (backend == "osmesa", "no display" if backend == "egl" else ""))
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    monkeypatch.setenv(gl.DEFAULTED_ENV, "1")
+    assert gl.select_backend() == "osmesa"
+    assert "rendering with OSMesa" in capsys.readouterr().err
+
+
+def test_users_backend_is_respected_and_failure_names_what_to_install(monkeypatch):
+    monkeypatch.setattr(gl, "_mujoco_imported", lambda: False)
+    tried = []
+    monkeypatch.setattr(gl, "_starts", lambda backend: (tried.append(backend), (False, "boom"))[1])
+    monkeypatch.setenv("MUJOCO_GL", "glx")
+    monkeypatch.delenv(gl.DEFAULTED_ENV, raising=False)
+    with pytest.raises(gl.RenderingUnavailable, match="libegl1.*libosmesa6"):
+        gl.select_backend()
+    assert tried == ["glx"]  # only the user's choice
+
+
+def test_the_real_egl_probe_starts(gl_available):
+    assert gl._starts("egl")[0]
+
+
+def test_bad_video_options_are_a_clear_error(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(PAPER_SCENE), "--plant", "model", "--out", str(out), "--quiet",
+                 "--set", "simulation.duration_s=0.5"]) == 0
+    assert main(["render", str(out), "--fps", "0"]) == 2
+    assert "fps must be positive" in capsys.readouterr().err
