@@ -2,8 +2,9 @@
 
     python scripts/bench_render.py [--quick] [--json FILE]
 
-Prints, measured in this one run: frames/s of FrameRenderer.render alone (no encoding)
-at 640x360, and the wall time of `formation-mj run scenes/paper_triangle.toml --video`
+Prints, measured in this one run: frames/s of FrameRenderer.render (no encoding) at
+640x360 and of MuJoCo's Renderer alone on the same frames (their ratio is the cost of
+the trails, slots, links and caption), and the wall time of `formation-mj run scenes/paper_triangle.toml --video`
 (simulation on the mujoco plant, rendering and H.264 encoding of 30 frames/s video),
 with its ratio to the simulated duration. --quick renders a 20 s scene instead of 100 s.
 """
@@ -42,7 +43,12 @@ def render_rate(duration: float, frames: int) -> float:
         for n in range(frames):
             renderer.render(n / 30.0 % duration)
         rate = frames / (time.perf_counter() - start)
-    return rate, mujoco.__version__
+        start = time.perf_counter()  # the same camera and poses, MuJoCo's Renderer alone
+        for n in range(frames):
+            renderer.renderer.update_scene(renderer.data, renderer.camera)
+            renderer.renderer.render()
+        bare = frames / (time.perf_counter() - start)
+    return rate, bare, mujoco.__version__
 
 
 def end_to_end(duration: float) -> float:
@@ -61,20 +67,23 @@ def main() -> None:
     args = parser.parse_args()
     backend = select_backend()
     duration = 20.0 if args.quick else 100.0
-    rate, version = render_rate(duration, 150 if args.quick else 600)
+    rate, bare, version = render_rate(duration, 150 if args.quick else 600)
     wall = end_to_end(duration)
     figures = {
         "backend": backend,
         "mujoco": version,
         "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}, python {platform.python_version()}",
         "render_fps_640x360": rate,
+        "bare_mujoco_render_fps_640x360": bare,
+        "overlay_cost_ratio": bare / rate,
         "video_duration_s": duration,
         "video_fps": 30,
         "end_to_end_s": wall,
         "end_to_end_over_duration": wall / duration,
     }
     print(f"backend {backend}, mujoco {version}")
-    print(f"rendering 640x360 with overlays: {rate:.1f} frames/s (target >= 60)")
+    print(f"rendering 640x360 with overlays: {rate:.1f} frames/s (target >= 60); MuJoCo's Renderer alone "
+          f"{bare:.1f} frames/s, so a full frame costs {bare / rate:.2f}x a bare one")
     print(f"run --video of a {duration:g} s paper scene at 30 frames/s: {wall:.1f} s end to end "
           f"({wall / duration:.2f} s per simulated s; target for 100 s: <= 90 s)")
     if args.json:
