@@ -47,6 +47,7 @@ class VideoOptions:
     trail_s: float = 30.0  # trail length, s of simulated time (0: the whole path so far)
     speed: float = 1.0  # simulated seconds per video second
     margin: float = 1.4  # follow camera: view size over the formation's extent
+    multisamples: int = 2  # MSAA samples (4 looks the same from above and costs ~10 % more on llvmpipe)
 
     def __post_init__(self) -> None:
         if self.camera not in CAMERAS:
@@ -54,6 +55,8 @@ class VideoOptions:
         for name in ("fps", "width", "height", "speed", "margin"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if self.multisamples < 0:
+            raise ValueError(f"multisamples must be >= 0, got {self.multisamples!r}")
         if self.trail_s < 0:
             raise ValueError(f"trail_s must be >= 0, got {self.trail_s!r}")
 
@@ -75,6 +78,7 @@ class FrameRenderer:
         self.model = self.compiled.model
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, options.width)
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, options.height)
+        self.model.vis.quality.offsamples = options.multisamples
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, options.height, options.width)
         for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX", "mjRND_HAZE"):  # nothing to see top-down
@@ -94,6 +98,7 @@ class FrameRenderer:
         self._followers = [self._index[name] for name in trajectory.followers]
         self._rgba = np.array([vessel_rgba(i) for i in range(len(names))], dtype=np.float32)
         self._font = _font(max(12, options.height // 24))
+        self._masks: dict[str, np.ndarray] = {}
         self._slots = trajectory.poses[:, self._followers, :2] - trajectory.errors[..., :2]  # p_bar_i, (K, F, 2)
         xy = np.concatenate([trajectory.poses[..., :2].reshape(-1, 2), self._slots.reshape(-1, 2)])
         self._overview = (0.5 * (xy.min(axis=0) + xy.max(axis=0)), xy.max(axis=0) - xy.min(axis=0))
@@ -177,20 +182,36 @@ class FrameRenderer:
             self._add_geom(mujoco.mjtGeom.mjGEOM_CYLINDER, [SLOT_RADIUS_M, SLOT_RADIUS_M, 0.001],
                            [slots[f, 0], slots[f, 1], WATER_Z], rgba)
 
+    def _text(self, text: str) -> np.ndarray:
+        """Coverage mask (h, w) of a caption line in [0, 1], cached (most lines repeat)."""
+        mask = self._masks.get(text)
+        if mask is None:
+            _, _, right, bottom = self._font.getbbox(text)
+            image = Image.new("L", (max(1, int(right)), max(1, int(bottom))))
+            ImageDraw.Draw(image).text((0, 0), text, fill=255, font=self._font)
+            mask = np.asarray(image, np.float32)[..., None] / 255.0
+            if len(self._masks) > 4096:
+                self._masks.clear()
+            self._masks[text] = mask
+        return mask
+
     def _caption(self, frame: np.ndarray, t: float, k: int) -> np.ndarray:
-        """Time and each follower's formation error, drawn in a small box (cheap) at top left."""
-        line = getattr(self._font, "size", 11) + 4
-        rows = [(f"t = {t:6.2f} s", (255, 255, 255))]
+        """Time and each follower's formation error on a dark panel at the top left."""
+        rows = [(f"t = {t:6.2f} s", np.array([255.0, 255.0, 255.0]))]
         for f, i in enumerate(self._followers):
             rows.append((f"{self.traj.names[i]}: |p - p_bar| = {self.traj.formation_error[k, f]:.3f} m",
-                         tuple(int(255 * c) for c in self._rgba[i, :3])))
+                         255.0 * self._rgba[i, :3]))
+        masks = [self._text(text) for text, _ in rows]
+        line = max(m.shape[0] for m in masks) + 4
         height = min(frame.shape[0], 8 + line * len(rows))
-        width = min(frame.shape[1], 12 + int(0.62 * line * max(len(text) for text, _ in rows)))
-        box = Image.fromarray((frame[:height, :width] * 0.35).astype(np.uint8))  # dark panel behind the text
-        draw = ImageDraw.Draw(box)
-        for row, (text, colour) in enumerate(rows):
-            draw.text((8, 4 + line * row), text, fill=colour, font=self._font)
-        frame[:height, :width] = np.asarray(box)
+        width = min(frame.shape[1], 16 + max(m.shape[1] for m in masks))
+        frame[:height, :width] = (frame[:height, :width] * 0.35).astype(np.uint8)
+        for row, ((_, colour), mask) in enumerate(zip(rows, masks)):
+            top, h, w = 4 + line * row, *mask.shape[:2]
+            h, w = min(h, frame.shape[0] - top), min(w, frame.shape[1] - 8)
+            region = frame[top : top + h, 8 : 8 + w]
+            m = mask[:h, :w]
+            region[:] = (region * (1.0 - m) + colour * m).astype(np.uint8)
         return frame
 
     def render(self, t: float) -> np.ndarray:
