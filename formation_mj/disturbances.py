@@ -18,7 +18,7 @@ from formation_mj.vessel import ParameterError
 __all__ = ["DisturbanceSpec", "DisturbanceField", "AXES"]
 
 AXES = ("x", "y", "yaw")
-KINDS = ("constant", "sinusoid", "random")
+KINDS = ("constant", "sinusoid", "random", "step", "gust")
 RANDOM_COMPONENTS = 16
 
 
@@ -29,7 +29,9 @@ class DisturbanceSpec:
     ``bound`` is Delta (m/s^2 on x and y, rad/s^2 on yaw). ``constant``: delta = bound
     (signed). ``sinusoid``: bound * sin(2 pi f t + phase). ``random``: a seeded sum of
     RANDOM_COMPONENTS sinusoids with frequencies up to ``frequency_hz`` whose amplitudes
-    add up to |bound|.
+    add up to |bound|. ``step``: bound (signed) from ``start`` on. ``gust``: a smooth
+    pulse bound * (1 - cos(2 pi (t - start) / duration)) / 2 between start and
+    start + duration.
     """
 
     vessel: str
@@ -38,19 +40,23 @@ class DisturbanceSpec:
     bound: float  # Delta, m/s^2 or rad/s^2 (signed for constant)
     frequency_hz: float = 0.0  # sinusoid frequency, or random bandwidth, Hz
     phase: float = 0.0  # sinusoid phase, rad
+    start: float = 0.0  # step and gust onset, s
+    duration: float = 0.0  # gust length, s
 
     def __post_init__(self) -> None:
         if self.axis not in AXES:
             raise ParameterError(f"axis must be one of {', '.join(AXES)}, got {self.axis!r}")
         if self.kind not in KINDS:
             raise ParameterError(f"kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
-        for name in ("bound", "frequency_hz", "phase"):
+        for name in ("bound", "frequency_hz", "phase", "start", "duration"):
             if not math.isfinite(getattr(self, name)):
                 raise ParameterError(f"{name} must be finite")
-        if self.kind != "constant" and self.bound < 0:
+        if self.kind in ("sinusoid", "random") and self.bound < 0:
             raise ParameterError(f"bound must be >= 0 for a {self.kind}, got {self.bound!r}")
-        if self.kind != "constant" and self.frequency_hz <= 0:
+        if self.kind in ("sinusoid", "random") and self.frequency_hz <= 0:
             raise ParameterError(f"frequency_hz must be positive for a {self.kind}")
+        if self.kind == "gust" and self.duration <= 0:
+            raise ParameterError("duration_s must be positive for a gust")
 
 
 class DisturbanceField:
@@ -60,10 +66,13 @@ class DisturbanceField:
         index = {name: i for i, name in enumerate(vessels)}
         self.constant = np.zeros((len(vessels), 3))
         terms: list[tuple[int, int, float, float, float]] = []
+        pulses: list[tuple[int, int, float, float, float]] = []  # (vessel, axis, amplitude, start, length; 0 = step)
         for n, spec in enumerate(specs):
             i, a = index[spec.vessel], AXES.index(spec.axis)
             if spec.kind == "constant":
                 self.constant[i, a] += spec.bound
+            elif spec.kind in ("step", "gust"):
+                pulses.append((i, a, spec.bound, spec.start, spec.duration if spec.kind == "gust" else 0.0))
             elif spec.kind == "sinusoid":
                 terms.append((i, a, spec.bound, 2 * math.pi * spec.frequency_hz, spec.phase))
             else:
@@ -73,16 +82,25 @@ class DisturbanceField:
                 omega = 2 * math.pi * spec.frequency_hz * rng.uniform(0.05, 1.0, RANDOM_COMPONENTS)
                 phase = rng.uniform(0.0, 2 * math.pi, RANDOM_COMPONENTS)
                 terms.extend((i, a, *k) for k in zip(amplitude, omega, phase))
-        self.empty = not terms and not self.constant.any()
+        self.empty = not terms and not pulses and not self.constant.any()
+        self._pulses = np.array(pulses, dtype=float).reshape(-1, 5)
         self._index = np.array([(i, a) for i, a, *_ in terms], dtype=int).reshape(-1, 2)
         self._amp, self._omega, self._phase = (np.array([t[k] for t in terms]) for k in (2, 3, 4))
         self.bounds = np.abs(self.constant)
         np.add.at(self.bounds, (self._index[:, 0], self._index[:, 1]), np.abs(self._amp))
+        pulse_index = self._pulses[:, :2].astype(int)
+        np.add.at(self.bounds, (pulse_index[:, 0], pulse_index[:, 1]), np.abs(self._pulses[:, 2]))
 
     def __call__(self, t: float) -> np.ndarray:
         """delta(t) for every vessel, shape (N, 3): (m/s^2, m/s^2, rad/s^2)."""
-        if not len(self._amp):
-            return self.constant.copy()
         out = self.constant.copy()
-        np.add.at(out, (self._index[:, 0], self._index[:, 1]), self._amp * np.sin(self._omega * t + self._phase))
+        if len(self._amp):
+            np.add.at(out, (self._index[:, 0], self._index[:, 1]), self._amp * np.sin(self._omega * t + self._phase))
+        for i, a, amplitude, start, length in self._pulses:
+            if t < start:
+                continue
+            if length == 0.0:
+                out[int(i), int(a)] += amplitude
+            elif t < start + length:
+                out[int(i), int(a)] += amplitude * 0.5 * (1.0 - np.cos(2.0 * np.pi * (t - start) / length))
         return out

@@ -102,7 +102,7 @@ def calibrate(scene: Scene) -> FluidCalibration:
     blocks = []
     for t, type_name in enumerate(types):
         i = next(k for k, vessel in enumerate(scene.vessels) if vessel.type.name == type_name)
-        target = _paper_damping(scene.vessels[i].model, v)
+        target = _paper_damping(scene.vessels[i].plant_model, v)
         base = _fluid_forces(scene, np.zeros(5), 0.0, i, v)
         viscous = _fluid_forces(scene, np.zeros(5), 1.0, i, v) - base
         drag = [_fluid_forces(scene, np.eye(5)[k], 0.0, i, v) - base for k in range(3)]

@@ -59,7 +59,7 @@ def _vessel_spec(scene: Scene, i: int, fluid_coefs: dict[str, np.ndarray] | None
     vessel = scene.vessels[i]
     spec = mujoco.MjSpec.from_file(str(vessel.type.mjcf))
     body = spec.body("vessel")
-    m = vessel.model.inertia
+    m = vessel.plant_model.inertia
     body.mass = m.m11
     body.inertia = [m.m33, m.m33, m.m33]  # only izz acts on the planar joints; A + B >= C holds
     body.ipos = [0.0, 0.0, 0.0]

@@ -6,11 +6,19 @@ leader computes first, then followers breadth-first from the leader, so a follow
 its upstream neighbours' messages of the same instant. A message from a neighbour that
 comes later in that order (a link closing a cycle) is the one it sent at the previous
 instant; before any exists, the neighbour's zero-input message is used.
+
+``NetworkFaults`` degrade the sensors and the radio: Gaussian noise on each measured
+relative position and on each received broadcast velocity, a delay of whole control
+periods, and independent loss of each message on each link, after which the follower
+holds the last message it received on that link. All draws come from one generator
+seeded by the scene, in a fixed order, so a run is reproducible.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections import deque
 
 import numpy as np
 
@@ -21,7 +29,33 @@ from formation_mj.reference import ReferenceOptions
 from formation_mj.topology import Topology
 from formation_mj.vessel import VesselModel
 
-__all__ = ["NetworkController", "NetworkOutput"]
+__all__ = ["NetworkController", "NetworkFaults", "NetworkOutput"]
+
+
+@dataclasses.dataclass(frozen=True)
+class NetworkFaults:
+    """Sensor noise and radio faults (all zero: a perfect network)."""
+
+    position_noise: float = 0.0  # std of each measured relative-position component, m
+    velocity_noise: float = 0.0  # std of each received broadcast velocity component, m/s
+    delay_steps: int = 0  # broadcast delay, control periods
+    loss_probability: float = 0.0  # probability that one message on one link is lost
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        from formation_mj.vessel import ParameterError
+
+        for name in ("position_noise", "velocity_noise"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.delay_steps < 0:
+            raise ParameterError(f"delay_steps must be >= 0, got {self.delay_steps!r}")
+        if not 0.0 <= self.loss_probability < 1.0:
+            raise ParameterError(f"loss_probability must be in [0, 1), got {self.loss_probability!r}")
+
+    @property
+    def perfect(self) -> bool:
+        return self == NetworkFaults(seed=self.seed)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,8 +83,13 @@ class NetworkController:
         gains: Gains,
         reference_options: ReferenceOptions,
         period: float,
+        faults: NetworkFaults = NetworkFaults(),
     ):
         self.names = names
+        self.faults = faults
+        self._rng = np.random.default_rng([faults.seed, 0x6E6574])
+        self._sent: deque[dict[str, Broadcast]] = deque(maxlen=max(1, faults.delay_steps))
+        self._held: dict[tuple[str, str], Broadcast] = {}
         self.models = dict(zip(names, models))
         self.index = {name: i for i, name in enumerate(names)}
         self.topology = topology
@@ -77,12 +116,36 @@ class NetworkController:
             neighbours = self._neighbour_index[name]
             messages = [self._message(self.names[j], now, q, v) for j in neighbours]
             relative = q[neighbours, :2] - q[i, :2]
+            if not self.faults.perfect:
+                relative, messages = self._degrade(name, neighbours, relative, messages)
             out = self.followers[name].step(q[i, 2], v[i], relative, messages)
             tau[i] = out.tau
             now[name] = out.broadcast
             outputs[name] = out
         self._previous = now
+        self._sent.append(now)
         return NetworkOutput(tau, outputs)
+
+    def _degrade(self, name, neighbours, relative, messages):
+        """Delay, loss and noise on what follower ``name`` receives this instant."""
+        f = self.faults
+        relative = relative.copy()
+        received = []
+        for k, (j, message) in enumerate(zip(neighbours, messages)):
+            sender, key = self.names[j], (name, self.names[j])
+            if f.delay_steps and self._sent:  # the message of delay_steps ago (or the oldest one there is)
+                message = self._sent[0].get(sender, message)
+            if f.loss_probability and key in self._held and self._rng.random() < f.loss_probability:
+                message = self._held[key]  # lost: hold the last one received on this link
+            else:
+                if f.velocity_noise:
+                    noise = self._rng.normal(0.0, f.velocity_noise, 2)
+                    message = dataclasses.replace(message, velocity=message.velocity + noise)
+                self._held[key] = message
+            if f.position_noise:
+                relative[k] += self._rng.normal(0.0, f.position_noise, 2)
+            received.append(message)
+        return relative, received
 
     def _message(self, name: str, now: dict[str, Broadcast], q: np.ndarray, v: np.ndarray) -> Broadcast:
         if name in now:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ import numpy as np
 from formation_mj.controller import Gains
 from formation_mj.disturbances import DisturbanceSpec
 from formation_mj.leader import LeaderSchedule, Segment
+from formation_mj.network import NetworkFaults
 from formation_mj.reference import ReferenceOptions
 from formation_mj.topology import Link, Topology, TopologyError
 from formation_mj.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
@@ -33,6 +35,8 @@ __all__ = [
     "VesselType",
     "load_scene",
     "parse_scene",
+    "read_scene_data",
+    "set_key",
 ]
 
 INTEGRATORS = ("rk4", "adaptive")
@@ -92,9 +96,11 @@ class VesselSpec:
     position: tuple[float, float]  # m
     heading: float  # rad
     velocity: tuple[float, float, float]  # body frame (m/s, m/s, rad/s)
+    plant_model: VesselModel  # what the plants simulate: the type's model scaled by plant_scale
 
     @property
     def model(self) -> VesselModel:
+        """The nominal model the controller and the broadcasts use."""
         return self.type.model
 
 
@@ -130,6 +136,7 @@ class Scene:
     leader: LeaderSpec
     disturbances: tuple[DisturbanceSpec, ...]
     mujoco: MujocoSettings
+    network: NetworkFaults = NetworkFaults()  # sensor noise and radio faults
     overrides: tuple[str, ...] = ()  # the --set KEY=VALUE assignments applied on top of the file
 
     @property
@@ -138,7 +145,20 @@ class Scene:
 
     @property
     def models(self) -> tuple[VesselModel, ...]:
+        """Nominal models (the controllers')."""
         return tuple(v.model for v in self.vessels)
+
+    @property
+    def plant_models(self) -> tuple[VesselModel, ...]:
+        """Simulated models (differ from the nominal ones by each vessel's plant_scale)."""
+        return tuple(v.plant_model for v in self.vessels)
+
+    @property
+    def input_gains(self) -> np.ndarray:
+        """Nominal over simulated (m11, m33), shape (N, 2): the controller asks for force
+        m11_nominal * tau1, which accelerates the simulated vessel by this times tau1."""
+        return np.array([[a.inertia.m11 / b.inertia.m11, a.inertia.m33 / b.inertia.m33]
+                         for a, b in zip(self.models, self.plant_models)])
 
     @property
     def input_limits(self) -> np.ndarray:
@@ -321,6 +341,19 @@ def _vessel_types(top: _Table, folder: Path) -> dict[str, VesselType]:
     return out
 
 
+SCALABLE = ("m11", "m22", "m33", "d11", "d22", "d33")
+
+
+def _scaled(table: _Table, model: VesselModel) -> VesselModel:
+    """The model with its inertia and damping multiplied by ``plant_scale`` factors."""
+    factors = {key: _positive(table, key, default=1.0) for key in SCALABLE}
+    if all(f == 1.0 for f in factors.values()):
+        return model
+    inertia = Inertia(*(getattr(model.inertia, k) * factors[k] for k in ("m11", "m22", "m33")))
+    damping = dataclasses.replace(model.damping, **{k: getattr(model.damping, k) * factors[k] for k in ("d11", "d22", "d33")})
+    return VesselModel(inertia, damping)
+
+
 def _mujoco(top: _Table) -> MujocoSettings:
     t = top.table("mujoco", required=False)
     speeds = t.get("calibration_speeds", "vec3", (1.2, 0.4, 1.5))
@@ -344,6 +377,7 @@ def _vessels(top: _Table, types: dict[str, VesselType]) -> tuple[VesselSpec, ...
             raise t.error(f"unknown vessel type {type_name!r} (known: {', '.join(sorted(types))})", "type")
         if name in {s.name for s in specs}:
             raise t.error(f"duplicate vessel name {name!r}", "name")
+        scale = t.table("plant_scale", required=False)
         specs.append(
             VesselSpec(
                 name=name,
@@ -351,8 +385,10 @@ def _vessels(top: _Table, types: dict[str, VesselType]) -> tuple[VesselSpec, ...
                 position=t.get("position_m", "vec2"),
                 heading=math.radians(t.get("heading_deg", "float")),
                 velocity=t.get("velocity", "vec3", (0.0, 0.0, 0.0)),
+                plant_model=_scaled(scale, types[type_name].model),
             )
         )
+        scale.finish()
         t.finish()
     if len(specs) < 2:
         raise top.error("a scene needs a leader and at least one follower", "vessels")
@@ -419,6 +455,8 @@ def _disturbances(top: _Table, names: set[str]) -> tuple[DisturbanceSpec, ...]:
             t.get("bound", "float"),
             t.get("frequency_hz", "float", 0.0),
             math.radians(t.get("phase_deg", "float", 0.0)),
+            t.get("start_s", "float", 0.0),
+            t.get("duration_s", "float", 0.0),
         )
         t.finish()
         out.append(spec)
@@ -456,12 +494,60 @@ def parse_scene(data: dict, file: str) -> Scene:
     topology = _topology(top, names, leader.vessel)
     disturbances = _disturbances(top, set(names))
     mujoco_settings = _mujoco(top)
+    n = top.table("network", required=False)
+    network = _build(
+        n,
+        None,
+        NetworkFaults,
+        n.get("position_noise_m", "float", 0.0),
+        n.get("velocity_noise_m_s", "float", 0.0),
+        n.get("delay_steps", "int", 0),
+        n.get("loss_probability", "float", 0.0),
+        simulation.seed,
+    )
+    n.finish()
     top.finish()
     # Leader first, as Topology.vessels orders them.
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
     return Scene(
-        file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings
+        file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings,
+        network,
     )
+
+
+_INDEXED = re.compile(r"^([A-Za-z0-9_-]+)\[(\d+)\]$")
+
+
+def set_key(data: dict, key: str, value: Any, file: str) -> None:
+    """Set a dotted key (``controller.k1``, ``disturbances[0].bound``) in a parsed scene.
+
+    Tables on the way are created; array elements must exist.
+
+    Raises:
+        SceneError: a part of the path is not a table, or an index is out of range.
+    """
+    *parents, leaf = key.strip().split(".")
+    node: Any = data
+    above = ""
+    for part in [*parents, leaf]:
+        match = _INDEXED.match(part)
+        name, index = (match.group(1), int(match.group(2))) if match else (part, None)
+        if not isinstance(node, dict):
+            raise SceneError(f"{file}: {key}: {above} is not a table")
+        above = part
+        if part is leaf and index is None:
+            node[name] = value
+            return
+        if index is None:
+            node = node.setdefault(name, {})
+            continue
+        items = node.get(name)
+        if not isinstance(items, list) or index >= len(items):
+            raise SceneError(f"{file}: {key}: {name} has no element {index}")
+        if part is leaf:
+            items[index] = value
+            return
+        node = items[index]
 
 
 def _override(data: dict, assignment: str, file: str) -> None:
@@ -472,13 +558,25 @@ def _override(data: dict, assignment: str, file: str) -> None:
         value = tomllib.loads(f"v = {literal.strip()}")["v"]
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{file}: --set {key}: value is not a TOML literal ({exc})") from None
-    *parents, leaf = key.strip().split(".")
-    node = data
-    for part in parents:
-        node = node.setdefault(part, {})
-        if not isinstance(node, dict):
-            raise SceneError(f"{file}: --set {key}: {part} is not a table")
-    node[leaf] = value
+    try:
+        set_key(data, key, value, file)
+    except SceneError as exc:
+        raise SceneError(str(exc).replace(f"{file}: ", f"{file}: --set ", 1)) from None
+
+
+def read_scene_data(path: str | Path) -> dict:
+    """The parsed TOML of a scene (or campaign) file, unvalidated.
+
+    Raises:
+        SceneError: the file cannot be read or is not TOML.
+    """
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read: {exc.strerror}") from None
+    except ValueError as exc:  # TOMLDecodeError, UnicodeDecodeError, integers over 4300 digits
+        raise SceneError(f"{path}: not valid TOML: {exc}") from None
 
 
 def load_scene(path: str | Path, overrides: tuple[str, ...] = ()) -> Scene:
@@ -488,13 +586,7 @@ def load_scene(path: str | Path, overrides: tuple[str, ...] = ()) -> Scene:
         SceneError: one line naming the file, the key and the problem.
     """
     file = str(path)
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as exc:
-        raise SceneError(f"{file}: cannot read: {exc.strerror}") from None
-    except ValueError as exc:  # TOMLDecodeError, UnicodeDecodeError, integers over 4300 digits
-        raise SceneError(f"{file}: not valid TOML: {exc}") from None
+    data = read_scene_data(path)
     for assignment in overrides:
         _override(data, assignment, file)
     return dataclasses.replace(parse_scene(data, file), overrides=tuple(overrides))

@@ -92,6 +92,7 @@ def network_controller(scene: Scene) -> NetworkController:
         scene.gains,
         scene.reference,
         scene.simulation.control_period,
+        scene.network,
     )
 
 
@@ -104,8 +105,8 @@ def make_plant(scene: Scene, plant: str) -> Plant:
         from formation_mj.plants.model import ModelPlant
 
         return ModelPlant(
-            scene.models, q0, v0, field, integrator=sim.integrator, step=sim.physics_step, rtol=sim.rtol, atol=sim.atol,
-            input_limits=scene.input_limits,
+            scene.plant_models, q0, v0, field, integrator=sim.integrator, step=sim.physics_step, rtol=sim.rtol,
+            atol=sim.atol, input_limits=scene.input_limits, input_gains=scene.input_gains,
         )
     if plant in ("mujoco", "mujoco-fluid"):
         from formation_mj.plants.mujoco_plant import MujocoPlant

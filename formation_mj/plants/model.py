@@ -59,6 +59,7 @@ class ModelPlant:
         rtol: float = 1e-10,
         atol: float = 1e-12,
         input_limits: np.ndarray | None = None,
+        input_gains: np.ndarray | None = None,
     ):
         self.coeffs = coefficients(list(models))
         self.disturbances = disturbances
@@ -67,6 +68,7 @@ class ModelPlant:
         self.rtol, self.atol = rtol, atol
         self.n = len(models)
         self.input_limits = input_limits  # (N, 2) bounds on |tau|, like MuJoCo's ctrlrange
+        self.input_gains = input_gains  # (N, 2) simulated acceleration per commanded tau (model mismatch)
         q0 = np.asarray(q0, dtype=float)
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
         v0 = np.asarray(v0, dtype=float)
@@ -98,6 +100,8 @@ class ModelPlant:
     def advance(self, tau: np.ndarray, duration: float) -> None:
         if self.input_limits is not None:
             tau = np.clip(tau, -self.input_limits, self.input_limits)
+        if self.input_gains is not None:
+            tau = tau * self.input_gains
         if self.integrator == "rk4":
             steps = max(1, round(duration / self.step))
             h = self.step

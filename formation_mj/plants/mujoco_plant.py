@@ -48,13 +48,14 @@ class MujocoPlant:
         self.model = self.compiled.model
         self.data = mujoco.MjData(self.model)
         self.step = scene.simulation.physics_step
-        self.coeffs = coefficients(list(scene.models))
+        self.coeffs = coefficients(list(scene.plant_models))
         self.field = DisturbanceField(scene.names, scene.disturbances, scene.simulation.seed)
         self._qpos = self.compiled.qpos_index
         self._dof = self.compiled.dof_index
         self._act = self.compiled.actuator_index
         self._mass = self.compiled.inertia  # (N, 3) read back from the compiled model
-        self._gear = self._mass[:, [0, 2]]  # physical input = (m11 tau1, m33 tau2)
+        # the controller commands force m11 tau1 and moment m33 tau2 with its nominal m11, m33
+        self._gear = np.array([[m.inertia.m11, m.inertia.m33] for m in scene.models])
         self._zero_tau = np.zeros((len(scene.names), 2))
         self._steps = 0
         self._stack: contextlib.ExitStack | None = None
