@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -121,6 +122,56 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_campaign(args: argparse.Namespace) -> int:
+    from formation_mj.campaign import load_campaign
+    from formation_mj.report import write_report
+    from formation_mj.runner import run_campaign
+
+    campaign = load_campaign(args.campaign)
+    if args.workers < 1:
+        raise SceneError(f"--workers must be >= 1, got {args.workers}")
+    out = _output_folder(Path(args.out) if args.out else Path("runs") / f"campaign-{campaign.name}")
+    meta = {"campaign": campaign.name, "campaign_file": str(Path(campaign.path).resolve()), "runs": len(campaign),
+            "plant": campaign.plant, "report_x": campaign.report_x, "parameters": list(campaign.parameter_names)}
+    meta_path = out / "campaign.json"
+    if meta_path.exists() and json.loads(meta_path.read_text())["runs"] != len(campaign):
+        raise SceneError(f"{out}: holds records of a different campaign (run count differs); use another --out")
+    output.write_json(meta_path, meta)
+    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers} local worker(s)"
+    print(f"campaign {campaign.name}: {len(campaign)} runs on the {campaign.plant} plant, {where}", file=sys.stderr)
+    try:
+        records = run_campaign(campaign, out, workers=args.workers, scheduler=args.scheduler,
+                               progress=None if args.quiet else _campaign_progress)
+    except RuntimeError as exc:
+        raise SceneError(str(exc)) from None
+    files = write_report(records, out, x=campaign.report_x)
+    counts = {status: sum(r["status"] == status for r in records.values()) for status in ("ok", "diverged", "error")}
+    print(f"{len(records)} runs recorded in {out}/records ({counts['ok']} ok, {counts['diverged']} diverged, "
+          f"{counts['error']} failed); wrote {', '.join(f.name for f in files)}")
+    return 0
+
+
+def _campaign_progress(done, total, started, already):
+    from formation_mj.runner import _progress
+
+    _progress(done, total, started, already)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from formation_mj.report import write_report
+    from formation_mj.runner import read_records
+
+    out = Path(args.dir)
+    try:
+        meta = json.loads((out / "campaign.json").read_text())
+        records = read_records(out)
+    except (OSError, ValueError, KeyError) as exc:
+        raise SceneError(f"{out}: not a campaign folder (campaign.json and records/): {exc}") from None
+    files = write_report(records, out, x=meta.get("report_x"))
+    print(f"{len(records)} of {meta['runs']} runs recorded; wrote {', '.join(f.name for f in files)}")
+    return 0
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     from formation_mj import validation
 
@@ -204,6 +255,16 @@ def build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--quiet", action="store_true", help="no progress line")
     _video_arguments(ren)
     ren.set_defaults(func=_cmd_render)
+    camp = sub.add_parser("campaign", help="run a campaign of disturbed runs (resumes where it stopped)")
+    camp.add_argument("campaign", help="campaign file (TOML)")
+    camp.add_argument("--out", help="output folder (default: runs/campaign-NAME)")
+    camp.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    camp.add_argument("--scheduler", help="Dask scheduler address, or 'local' for a Dask LocalCluster of --workers")
+    camp.add_argument("--quiet", action="store_true", help="no progress bar")
+    camp.set_defaults(func=_cmd_campaign)
+    rep = sub.add_parser("report", help="rebuild a campaign's results.csv and plots from its records")
+    rep.add_argument("dir", help="the campaign's output folder")
+    rep.set_defaults(func=_cmd_report)
     val = sub.add_parser("validate", help="run model, mujoco and mujoco-fluid and compare them")
     val.add_argument("scene", help="scene file (TOML)")
     val.add_argument("--out", help="output folder (default: runs/SCENE-validation)")

@@ -30,6 +30,7 @@ __all__ = [
     "MujocoSettings",
     "Scene",
     "SceneError",
+    "TomlTable",
     "Simulation",
     "VesselSpec",
     "VesselType",
@@ -172,8 +173,9 @@ class Scene:
         return q0, v0
 
 
-class _Table:
-    """A TOML table being read; remembers its key path and which keys were used."""
+class TomlTable:
+    """A TOML table being read strictly: remembers its key path and which keys were used,
+    so ``finish`` can reject unknown keys; errors name the file and the key."""
 
     def __init__(self, file: str, path: str, data: Any):
         self.file, self.path = file, path
@@ -197,15 +199,15 @@ class _Table:
             return default
         return _check(self, name, self.data[name], kind)
 
-    def table(self, name: str, *, required: bool = True) -> "_Table":
+    def table(self, name: str, *, required: bool = True) -> "TomlTable":
         self.used.add(name)
         if name not in self.data:
             if required:
                 raise self.error("required table is missing", name)
-            return _Table(self.file, self.key(name), {})
-        return _Table(self.file, self.key(name), self.data[name])
+            return TomlTable(self.file, self.key(name), {})
+        return TomlTable(self.file, self.key(name), self.data[name])
 
-    def tables(self, name: str, *, required: bool = True) -> list["_Table"]:
+    def tables(self, name: str, *, required: bool = True) -> list["TomlTable"]:
         self.used.add(name)
         items = self.data.get(name)
         if items is None:
@@ -214,7 +216,7 @@ class _Table:
             return []
         if not isinstance(items, list):
             raise self.error(f"must be an array of tables ([[{self.key(name)}]])", name)
-        return [_Table(self.file, f"{self.key(name)}[{k}]", item) for k, item in enumerate(items)]
+        return [TomlTable(self.file, f"{self.key(name)}[{k}]", item) for k, item in enumerate(items)]
 
     def finish(self) -> None:
         unknown = sorted(set(self.data) - self.used)
@@ -222,7 +224,7 @@ class _Table:
             raise self.error("unknown key", unknown[0])
 
 
-def _check(table: _Table, name: str, value: Any, kind: str) -> Any:
+def _check(table: TomlTable, name: str, value: Any, kind: str) -> Any:
     def bad(expected: str) -> SceneError:
         return table.error(f"expected {expected}, got {value!r} ({type(value).__name__})", name)
 
@@ -253,7 +255,7 @@ def _check(table: _Table, name: str, value: Any, kind: str) -> Any:
     raise AssertionError(kind)
 
 
-def _finite(table: _Table, name: str, x: int | float, value: Any) -> float:
+def _finite(table: TomlTable, name: str, x: int | float, value: Any) -> float:
     """``x`` as a float; ``value`` (the whole key's value) is shown if it is not finite."""
     try:
         x = float(x)
@@ -264,7 +266,7 @@ def _finite(table: _Table, name: str, x: int | float, value: Any) -> float:
     return x
 
 
-def _build(table: _Table, name: str | None, factory, *args):
+def _build(table: TomlTable, name: str | None, factory, *args):
     """Call a validating constructor; report its ParameterError against the table."""
     try:
         return factory(*args)
@@ -277,14 +279,14 @@ def _build(table: _Table, name: str | None, factory, *args):
         raise table.error(message, name) from None
 
 
-def _positive(table: _Table, name: str, kind: str = "float", default: Any = dataclasses.MISSING) -> float:
+def _positive(table: TomlTable, name: str, kind: str = "float", default: Any = dataclasses.MISSING) -> float:
     value = table.get(name, kind, default)
     if not value > 0:
         raise table.error(f"must be positive, got {value!r}", name)
     return value
 
 
-def _simulation(top: _Table) -> Simulation:
+def _simulation(top: TomlTable) -> Simulation:
     t = top.table("simulation")
     sim = Simulation(
         duration=_positive(t, "duration_s"),
@@ -316,7 +318,7 @@ def _simulation(top: _Table) -> Simulation:
     return sim
 
 
-def _vessel_types(top: _Table, folder: Path) -> dict[str, VesselType]:
+def _vessel_types(top: TomlTable, folder: Path) -> dict[str, VesselType]:
     types = top.table("vessel_types")
     out = {}
     for name in list(types.data):
@@ -344,7 +346,7 @@ def _vessel_types(top: _Table, folder: Path) -> dict[str, VesselType]:
 SCALABLE = ("m11", "m22", "m33", "d11", "d22", "d33")
 
 
-def _scaled(table: _Table, model: VesselModel) -> VesselModel:
+def _scaled(table: TomlTable, model: VesselModel) -> VesselModel:
     """The model with its inertia and damping multiplied by ``plant_scale`` factors."""
     factors = {key: _positive(table, key, default=1.0) for key in SCALABLE}
     if all(f == 1.0 for f in factors.values()):
@@ -354,7 +356,7 @@ def _scaled(table: _Table, model: VesselModel) -> VesselModel:
     return VesselModel(inertia, damping)
 
 
-def _mujoco(top: _Table) -> MujocoSettings:
+def _mujoco(top: TomlTable) -> MujocoSettings:
     t = top.table("mujoco", required=False)
     speeds = t.get("calibration_speeds", "vec3", (1.2, 0.4, 1.5))
     if not all(x > 0 for x in speeds):
@@ -368,7 +370,7 @@ def _mujoco(top: _Table) -> MujocoSettings:
     return settings
 
 
-def _vessels(top: _Table, types: dict[str, VesselType]) -> tuple[VesselSpec, ...]:
+def _vessels(top: TomlTable, types: dict[str, VesselType]) -> tuple[VesselSpec, ...]:
     specs = []
     for t in top.tables("vessels"):
         name = t.get("name", "str")
@@ -395,7 +397,7 @@ def _vessels(top: _Table, types: dict[str, VesselType]) -> tuple[VesselSpec, ...
     return tuple(specs)
 
 
-def _leader(top: _Table, names: set[str]) -> LeaderSpec:
+def _leader(top: TomlTable, names: set[str]) -> LeaderSpec:
     t = top.table("leader")
     vessel = t.get("vessel", "str")
     if vessel not in names:
@@ -419,7 +421,7 @@ def _leader(top: _Table, names: set[str]) -> LeaderSpec:
     return LeaderSpec(vessel, schedule, gain)
 
 
-def _topology(top: _Table, names: tuple[str, ...], leader: str) -> Topology:
+def _topology(top: TomlTable, names: tuple[str, ...], leader: str) -> Topology:
     links = []
     for t in top.tables("links"):
         link = Link(t.get("follower", "str"), t.get("neighbour", "str"), t.get("weight", "float"), t.get("offset_m", "vec2"))
@@ -438,7 +440,7 @@ def _topology(top: _Table, names: tuple[str, ...], leader: str) -> Topology:
         raise top.error(str(exc), f"links[{exc.link}]" + (f".{key}" if key else "")) from None
 
 
-def _disturbances(top: _Table, names: set[str]) -> tuple[DisturbanceSpec, ...]:
+def _disturbances(top: TomlTable, names: set[str]) -> tuple[DisturbanceSpec, ...]:
     out = []
     for t in top.tables("disturbances", required=False):
         vessel = t.get("vessel", "str")
@@ -465,7 +467,7 @@ def _disturbances(top: _Table, names: set[str]) -> tuple[DisturbanceSpec, ...]:
 
 def parse_scene(data: dict, file: str) -> Scene:
     """Validate a parsed TOML document; ``file`` is used in error messages."""
-    top = _Table(file, "", data)
+    top = TomlTable(file, "", data)
     name = top.get("name", "str")
     description = top.get("description", "str", "")
     simulation = _simulation(top)

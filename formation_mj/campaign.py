@@ -1,0 +1,214 @@
+"""Campaign files: a base scene, overrides, axes to sweep or sample, and replicates.
+
+A campaign is TOML (keys documented in README, "Campaigns"):
+
+    name = "disturbance_sweep"
+    base = "../paper_triangle.toml"     # relative to this file
+    plant = "mujoco"
+    replicates = 2                      # every grid point this many times, seeds seed + r
+    seed = 0
+    ultimate_bound_window = 0.25        # last fraction of each run for the ultimate bound
+
+    [set]                               # overrides for every run (scene keys, any TOML value)
+    "simulation.duration_s" = 60.0
+
+    [[grid]]                            # the runs are the product of all grid axes
+    name = "delta"
+    keys = ["disturbances[0].bound", "disturbances[1].bound"]   # all set to each value
+    values = [0.0, 0.05, 0.1]
+
+    [[sample]]                          # or seeded uniform samples, `samples` runs
+    name = "x2"
+    key = "vessels[2].position_m"
+    low = [-4.0, -4.0]
+    high = [4.0, 4.0]
+
+Run ``i`` is fully determined by the file and ``i``: its grid point, replicate and
+samples (drawn from ``numpy.random.default_rng([seed, i])``) become scene assignments,
+recorded with its result.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from formation_mj.scene import Scene, SceneError, TomlTable, parse_scene, read_scene_data, set_key
+from formation_mj.simulation import PLANTS
+
+__all__ = ["Campaign", "GridAxis", "SampledAxis", "RunSpec", "load_campaign"]
+
+
+@dataclasses.dataclass(frozen=True)
+class GridAxis:
+    name: str
+    keys: tuple[str, ...]
+    values: tuple[Any, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class SampledAxis:
+    name: str
+    key: str
+    low: tuple[float, ...] | float
+    high: tuple[float, ...] | float
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One run: its index, parameter values (by axis name) and its own scene assignments
+    (applied after the campaign's ``[set]``)."""
+
+    index: int
+    parameters: dict[str, Any]
+    assignments: dict[str, Any]
+
+
+@dataclasses.dataclass(frozen=True)
+class Campaign:
+    """A validated campaign."""
+
+    path: str
+    name: str
+    base: Path
+    base_data: dict  # the base scene's parsed TOML
+    plant: str
+    fixed: dict[str, Any]
+    grid: tuple[GridAxis, ...]
+    sampled: tuple[SampledAxis, ...]
+    samples: int
+    replicates: int
+    seed: int
+    ultimate_window: float  # fraction of the run at its end
+    report_x: str | None  # parameter on the x axis of the report plots
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        names = [a.name for a in self.grid] + [a.name for a in self.sampled]
+        return tuple(names + (["replicate"] if self.replicates > 1 else []))
+
+    def __len__(self) -> int:
+        points = math.prod(len(a.values) for a in self.grid) if self.grid else 1
+        return points * self.replicates * (self.samples if self.sampled else 1)
+
+    def run(self, index: int) -> RunSpec:
+        """The spec of run ``index`` (0 <= index < len(self))."""
+        if not 0 <= index < len(self):
+            raise IndexError(index)
+        per_point = self.replicates * (self.samples if self.sampled else 1)
+        point, rest = divmod(index, per_point)
+        replicate = rest % self.replicates
+        values = list(itertools.product(*(a.values for a in self.grid)))[point] if self.grid else ()
+        parameters: dict[str, Any] = {}
+        assignments: dict[str, Any] = {}
+        for axis, value in zip(self.grid, values):
+            parameters[axis.name] = value
+            assignments.update({key: value for key in axis.keys})
+        rng = np.random.default_rng([self.seed, index])
+        for axis in self.sampled:
+            value = rng.uniform(axis.low, axis.high)
+            value = value.tolist() if isinstance(value, np.ndarray) else float(value)
+            parameters[axis.name] = value
+            assignments[axis.key] = value
+        if self.replicates > 1:
+            parameters["replicate"] = replicate
+        base_seed = self.base_data.get("simulation", {}).get("seed", 0)
+        assignments["simulation.seed"] = int(base_seed) + self.seed + index
+        return RunSpec(index, parameters, assignments)
+
+    def scene(self, spec: RunSpec) -> Scene:
+        """The validated scene of one run (raises SceneError naming the campaign file)."""
+        import copy
+
+        data = copy.deepcopy(self.base_data)
+        for key, value in [*self.fixed.items(), *spec.assignments.items()]:
+            set_key(data, key, copy.deepcopy(value), self.path)
+        return parse_scene(data, str(self.base))
+
+
+def _axis_values(table: TomlTable, name: str) -> tuple[Any, ...]:
+    table.used.add(name)
+    values = table.data.get(name)
+    if not isinstance(values, list) or not values:
+        raise table.error("must be a non-empty array", name)
+    return tuple(values)
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """Read and validate a campaign file; every run's scene is checked before returning.
+
+    Raises:
+        SceneError: one line naming the file, the key and the problem.
+    """
+    file = str(path)
+    top = TomlTable(file, "", read_scene_data(path))
+    name = top.get("name", "str")
+    base = (Path(file).resolve().parent / top.get("base", "str")).resolve()
+    if not base.is_file():
+        raise top.error(f"base scene not found: {base}", "base")
+    plant = top.get("plant", "str", "mujoco")
+    if plant not in PLANTS:
+        raise top.error(f"must be one of {', '.join(PLANTS)}, got {plant!r}", "plant")
+    replicates = top.get("replicates", "int", 1)
+    seed = top.get("seed", "int", 0)
+    window = top.get("ultimate_bound_window", "float", 0.25)
+    if replicates < 1:
+        raise top.error(f"must be >= 1, got {replicates}", "replicates")
+    if seed < 0:
+        raise top.error(f"must be >= 0, got {seed}", "seed")
+    if not 0 < window <= 1:
+        raise top.error(f"must be in (0, 1], got {window}", "ultimate_bound_window")
+    fixed_table = top.table("set", required=False)
+    fixed = dict(fixed_table.data)
+    fixed_table.used.update(fixed)
+    grid = []
+    for t in top.tables("grid", required=False):
+        keys = t.data.get("keys")
+        t.used.add("keys")
+        if not isinstance(keys, list) or not keys or not all(isinstance(k, str) for k in keys):
+            raise t.error("must be a non-empty array of scene keys", "keys")
+        grid.append(GridAxis(t.get("name", "str"), tuple(keys), _axis_values(t, "values")))
+        t.finish()
+    sampled = []
+    for t in top.tables("sample", required=False):
+        low, high = t.data.get("low"), t.data.get("high")
+        t.used.update(("low", "high"))
+        lows, highs = np.atleast_1d(np.asarray(low, dtype=object)), np.atleast_1d(np.asarray(high, dtype=object))
+        numeric = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in [*lows, *highs])
+        if not numeric or lows.shape != highs.shape or not np.all(lows.astype(float) <= highs.astype(float)):
+            raise t.error("low and high must be numbers or equal-length arrays with low <= high", "low")
+        sampled.append(SampledAxis(t.get("name", "str"), t.get("key", "str"), low, high))
+        t.finish()
+    samples = top.get("samples", "int", 0)
+    if sampled and samples < 1:
+        raise top.error("a campaign with [[sample]] axes needs samples >= 1", "samples")
+    if samples and not sampled:
+        raise top.error("samples is only meaningful with [[sample]] axes", "samples")
+    report = top.table("report", required=False)
+    report_x = report.get("x", "str", None)
+    report.finish()
+    top.finish()
+    names = [a.name for a in grid] + [a.name for a in sampled]
+    if len(set(names)) != len(names):
+        raise top.error("axis names must be unique", "grid")
+    if report_x is not None and report_x not in names:
+        raise top.error(f"x must name an axis ({', '.join(names)}), got {report_x!r}", "report.x")
+    campaign = Campaign(file, name, base, read_scene_data(base), plant, fixed, tuple(grid), tuple(sampled),
+                        samples, replicates, seed, window, report_x)
+    for index in _validation_indices(campaign):
+        try:
+            campaign.scene(campaign.run(index))
+        except SceneError as exc:
+            raise SceneError(f"{file}: run {index}: {exc}") from None
+    return campaign
+
+
+def _validation_indices(campaign: Campaign) -> list[int]:
+    """Every grid point once (samples only change values within their ranges)."""
+    per_point = campaign.replicates * (campaign.samples if campaign.sampled else 1)
+    return list(range(0, len(campaign), per_point))

@@ -1,0 +1,126 @@
+"""A campaign's report, rebuilt from its records: results.csv and the plots."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from formation_mj.output import atomic_write_bytes  # noqa: E402
+from formation_mj.plots import vessel_colours  # noqa: E402
+
+__all__ = ["write_report", "FOLLOWER_METRICS"]
+
+FOLLOWER_METRICS = ("settle_time_s", "final_position_error_m", "ultimate_bound_m", "peak_abs_tau1", "peak_abs_tau2")
+
+
+def _cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return json.dumps(value)
+    return str(value)
+
+
+def _rows(records: dict[int, dict]) -> tuple[list[str], list[list[str]]]:
+    parameters = list(dict.fromkeys(k for r in records.values() for k in r["parameters"]))
+    followers = list(dict.fromkeys(f for r in records.values() if r["summary"] for f in r["summary"]["followers"]))
+    header = ["index", "status", *parameters, "formation_settle_time_s"]
+    header += [f"{f}.{m}" for f in followers for m in FOLLOWER_METRICS] + ["error"]
+    rows = []
+    for index, r in sorted(records.items()):
+        s = r["summary"] or {}
+        row = [index, r["status"], *(r["parameters"].get(p) for p in parameters), s.get("formation_settle_time_s")]
+        row += [s.get("followers", {}).get(f, {}).get(m) for f in followers for m in FOLLOWER_METRICS]
+        rows.append([_cell(x) for x in row + [r.get("error")]])
+    return header, rows
+
+
+def _numeric(records, name):
+    values = [r["parameters"].get(name) for r in records.values()]
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+
+
+def write_report(records: dict[int, dict], out: Path, *, x: str | None = None) -> list[Path]:
+    """Write results.csv and the plots into ``out``; returns the files written."""
+    header, rows = _rows(records)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    atomic_write_bytes(out / "results.csv", buffer.getvalue().encode())
+    written = [out / "results.csv"]
+    ok = {i: r for i, r in records.items() if r["summary"]}
+    if not ok:
+        return written
+    followers = list(next(iter(ok.values()))["summary"]["followers"])
+    names = list(next(iter(ok.values()))["summary"]["followers"])
+    colours = vessel_colours(len(names) + 1)[1:]
+    params = list(next(iter(records.values()))["parameters"])
+    x = x or next((p for p in params if _numeric(records, p) and p != "replicate"), None)
+    if x is not None and _numeric(ok, x):
+        for metric, label, filename in (("ultimate_bound_m", "ultimate bound of the formation error (m)", "ultimate_bound.png"),
+                                        ("peak_abs_tau2", "peak |tau2| (rad/s^2)", "peak_inputs.png")):
+            fig, ax = plt.subplots(figsize=(7, 4.5), dpi=150)
+            for f, colour in zip(followers, colours):
+                xs = np.array([r["parameters"][x] for r in ok.values()], float)
+                ys = np.array([r["summary"]["followers"][f][metric] or np.nan for r in ok.values()], float)
+                ax.scatter(xs, ys, s=14, color=colour, alpha=0.6, label=f)
+                levels = np.unique(xs)
+                ax.plot(levels, [np.nanmean(ys[xs == v]) if np.any(np.isfinite(ys[xs == v])) else np.nan for v in levels],
+                        color=colour, lw=1.2)
+            ax.set_xlabel(x)
+            ax.set_ylabel(label)
+            ax.grid(True, lw=0.3)
+            ax.legend(fontsize=8)
+            ax.set_title(f"{label} against {x} (dots: runs, line: mean)", fontsize=10)
+            fig.tight_layout()
+            fig.savefig(out / filename, metadata={"Software": None})
+            plt.close(fig)
+            written.append(out / filename)
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=150)
+    settle = [r["summary"]["formation_settle_time_s"] for r in ok.values()]
+    finite = [s for s in settle if s is not None]
+    if finite:
+        ax.hist(finite, bins=min(30, max(5, len(finite) // 5)), color="tab:blue", alpha=0.8)
+    ax.set_xlabel("formation settle time (s)")
+    ax.set_ylabel("runs")
+    ax.set_title(f"settle times: {len(finite)} of {len(records)} runs settle "
+                 f"({len(records) - len(ok)} failed, {sum(s is None for s in settle)} never settle)", fontsize=10)
+    ax.grid(True, lw=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "settle_times.png", metadata={"Software": None})
+    plt.close(fig)
+    written.append(out / "settle_times.png")
+    positions = [p for p in params if isinstance(next(iter(records.values()))["parameters"][p], list)]
+    if positions:
+        fig, ax = plt.subplots(figsize=(7, 6), dpi=150)
+        for p, marker in zip(positions, "os^D"):
+            for converged in (True, False):
+                pts = [r["parameters"][p] for r in records.values()
+                       if (r["summary"] is not None and r["summary"]["formation_settle_time_s"] is not None) == converged]
+                if pts:
+                    pts = np.array(pts)
+                    ax.scatter(pts[:, 0], pts[:, 1], marker=marker, s=18, facecolors="none" if converged else "tab:red",
+                               edgecolors="tab:green" if converged else "tab:red",
+                               label=f"{p}: {'settles' if converged else 'does not settle'} ({len(pts)})")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
+        ax.set_title("sampled initial positions", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(out / "initial_conditions.png", metadata={"Software": None})
+        plt.close(fig)
+        written.append(out / "initial_conditions.png")
+    return written

@@ -1,0 +1,139 @@
+"""Running a campaign: a local process pool by default, or a Dask cluster.
+
+Each finished run reaches disk at once as ``DIR/records/run_NNNNN.json`` (written to a
+temporary file and renamed), so a campaign killed at any moment loses at most the runs in
+flight; running the same command again skips the runs already recorded. A run that
+raises or diverges is recorded as such (``status``) and never stops the campaign. Every
+run depends only on the campaign file and its index, so the records do not depend on the
+number of workers or on the executor.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from formation_mj.campaign import Campaign
+from formation_mj.output import atomic_write_bytes
+
+__all__ = ["execute", "run_campaign", "record_path", "read_records", "ultimate_bounds"]
+
+
+def record_path(out: Path, index: int) -> Path:
+    return out / "records" / f"run_{index:05d}.json"
+
+
+def ultimate_bounds(time: np.ndarray, formation_error: np.ndarray, window: float) -> list[float | None]:
+    """Each follower's largest formation error over the last ``window`` of the run, m."""
+    if len(time) < 2:
+        return [None] * formation_error.shape[1]
+    start = time[-1] * (1.0 - window)
+    tail = formation_error[time >= start - 1e-12]
+    return [float(x) if np.isfinite(x) else None for x in tail.max(axis=0)]
+
+
+def execute(campaign: Campaign, index: int) -> dict:
+    """Run one campaign run and return its record; never raises."""
+    from formation_mj import metrics, simulation
+
+    spec = campaign.run(index)
+    record = {"index": index, "parameters": spec.parameters, "assignments": spec.assignments,
+              "plant": campaign.plant}
+    start = time.perf_counter()
+    try:
+        result = simulation.run(campaign.scene(spec), campaign.plant)
+        summary = metrics.summarize(result)
+        traj = result.trajectory
+        bounds = ultimate_bounds(traj.time, traj.formation_error, campaign.ultimate_window)
+        for name, bound in zip(traj.followers, bounds):
+            summary["followers"][name]["ultimate_bound_m"] = None if result.diverged else bound
+        record.update(status="diverged" if result.diverged else "ok", summary=summary, error=None)
+    except Exception as exc:  # noqa: BLE001 - a failing run is a result, not a crash
+        lines = traceback.format_exception_only(type(exc), exc)
+        record.update(status="error", summary=None, error="".join(lines).strip())
+    record["wall_time_s"] = time.perf_counter() - start
+    return record
+
+
+def read_records(out: Path) -> dict[int, dict]:
+    records = {}
+    for path in sorted((out / "records").glob("run_*.json")):
+        data = json.loads(path.read_text())
+        records[int(data["index"])] = data
+    return records
+
+
+def _write(out: Path, record: dict) -> None:
+    atomic_write_bytes(record_path(out, record["index"]), (json.dumps(record, indent=1) + "\n").encode())
+
+
+def _progress(done: int, total: int, started: float, already: int) -> None:
+    elapsed = time.perf_counter() - started
+    fresh = done - already
+    eta = elapsed / fresh * (total - done) if fresh else float("nan")
+    bar = "#" * int(30 * done / total) + "." * (30 - int(30 * done / total))
+    end = "\n" if done == total or not sys.stderr.isatty() else ""
+    if sys.stderr.isatty() or done == total or done % max(1, total // 20) == 0:
+        sys.stderr.write(f"\r  [{bar}] {done}/{total} runs, {elapsed:.0f} s elapsed, ETA {eta:.0f} s{end}")
+        sys.stderr.flush()
+
+
+def _local(campaign: Campaign, pending: list[int], workers: int) -> Iterable[dict]:
+    if workers == 1:
+        for index in pending:
+            yield execute(campaign, index)
+        return
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(execute, campaign, index) for index in pending]
+        for future in as_completed(futures):
+            yield future.result()
+
+
+def _dask(campaign: Campaign, pending: list[int], workers: int, scheduler: str) -> Iterable[dict]:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed as dask_completed
+    except ImportError:
+        raise RuntimeError("--scheduler needs Dask: pip install 'formation-mj[dask]'") from None
+    if scheduler == "local":
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        cluster, client = None, Client(scheduler)
+    try:
+        futures = [client.submit(execute, campaign, index, pure=False) for index in pending]
+        for future in dask_completed(futures):
+            yield future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_campaign(campaign: Campaign, out: Path, *, workers: int = 1, scheduler: str | None = None,
+                 progress: Callable[[int, int, float, int], None] | None = _progress) -> dict[int, dict]:
+    """Run every run not yet recorded in ``out``; returns all records by index.
+
+    ``scheduler`` is a Dask scheduler address, or ``"local"`` for a Dask LocalCluster of
+    ``workers`` processes; None uses a local process pool (or this process for 1 worker).
+    """
+    (out / "records").mkdir(parents=True, exist_ok=True)
+    done = read_records(out)
+    pending = [i for i in range(len(campaign)) if i not in done]
+    started, already = time.perf_counter(), len(done)
+    if progress and pending:
+        progress(len(done), len(campaign), started, already)
+    source = _dask(campaign, pending, workers, scheduler) if scheduler else _local(campaign, pending, workers)
+    for record in source:
+        _write(out, record)
+        done[record["index"]] = record
+        if progress:
+            progress(len(done), len(campaign), started, already)
+    return dict(sorted(done.items()))

@@ -1,0 +1,148 @@
+"""Campaigns: reproducible across workers and executors, resumable after SIGKILL, robust
+to failing runs, strict about their files."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from formation_mj import simulation
+from formation_mj.campaign import load_campaign
+from formation_mj.cli import main
+from formation_mj.runner import read_records, run_campaign
+from helpers import PAPER_SCENE, ROOT
+
+CAMPAIGN = f"""
+name = "tiny"
+base = "{PAPER_SCENE}"
+plant = "model"
+replicates = 2
+seed = 3
+
+[set]
+"simulation.duration_s" = 2.0
+disturbances = [{{ vessel = "vessel2", axis = "y", kind = "random", bound = 0.0, frequency_hz = 1.0 }}]
+
+[[grid]]
+name = "delta"
+keys = ["disturbances[0].bound"]
+values = [0.0, 0.1, 0.3]
+
+[report]
+x = "delta"
+"""
+
+
+@pytest.fixture
+def campaign_file(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(CAMPAIGN)
+    return path
+
+
+def _csv(out):
+    return (out / "results.csv").read_text()
+
+
+def test_same_results_with_one_and_two_workers_and_dask(campaign_file, tmp_path):
+    outs = {name: tmp_path / name for name in ("one", "two", "dask")}
+    assert main(["campaign", str(campaign_file), "--out", str(outs["one"]), "--quiet"]) == 0
+    assert main(["campaign", str(campaign_file), "--out", str(outs["two"]), "--workers", "2", "--quiet"]) == 0
+    assert main(["campaign", str(campaign_file), "--out", str(outs["dask"]), "--workers", "2",
+                 "--scheduler", "local", "--quiet"]) == 0
+    reference = _csv(outs["one"])
+    assert reference.count("\n") == 7  # header + 6 runs
+    assert _csv(outs["two"]) == reference
+    assert _csv(outs["dask"]) == reference
+    for name in ("ultimate_bound.png", "settle_times.png", "peak_inputs.png"):
+        assert (outs["one"] / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_run_matches_the_same_scene_run_alone(campaign_file, tmp_path):
+    campaign = load_campaign(campaign_file)
+    records = run_campaign(campaign, tmp_path / "out", progress=None)
+    spec = campaign.run(5)
+    alone = simulation.run(campaign.scene(spec), "model")
+    assert records[5]["parameters"] == {"delta": 0.3, "replicate": 1}
+    final = records[5]["summary"]["followers"]["vessel2"]["final_position_error_m"]
+    assert final == float(alone.trajectory.formation_error[-1, 1])
+    assert records[4]["summary"] != records[5]["summary"]  # replicates differ by their seed
+
+
+def test_sigkill_then_resume_records_every_run_exactly_once(campaign_file, tmp_path):
+    slow = campaign_file.read_text().replace('"simulation.duration_s" = 2.0', '"simulation.duration_s" = 6.0')
+    campaign_file.write_text(slow)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "formation_mj.cli", "campaign", str(campaign_file), "--out", str(out), "--quiet"]
+    process = subprocess.Popen(command, cwd=ROOT, start_new_session=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "records").glob("run_*.json"))) < 2:
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    killed_with = len(list((out / "records").glob("run_*.json")))
+    assert 2 <= killed_with < 6
+    for path in (out / "records").glob("run_*.json"):
+        json.loads(path.read_text())  # every record is whole
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
+    records = read_records(out)
+    assert sorted(records) == list(range(6))
+    assert len(list((out / "records").glob("run_*.json"))) == 6
+
+
+def test_a_run_that_raises_is_recorded_and_the_rest_complete(campaign_file, tmp_path, monkeypatch):
+    original = simulation.run
+
+    def flaky(scene, plant="mujoco", **kwargs):
+        if scene.simulation.seed == 3 + 2:  # run index 2
+            raise RuntimeError("injected failure")
+        return original(scene, plant, **kwargs)
+
+    monkeypatch.setattr(simulation, "run", flaky)
+    records = run_campaign(load_campaign(campaign_file), tmp_path / "out", progress=None)
+    assert records[2]["status"] == "error" and "injected failure" in records[2]["error"]
+    assert [r["status"] for i, r in records.items() if i != 2] == ["ok"] * 5
+    assert main(["report", str(tmp_path / "out")]) == 2  # no campaign.json: not a campaign folder
+    (tmp_path / "out" / "campaign.json").write_text(json.dumps({"runs": 6, "report_x": "delta"}))
+    assert main(["report", str(tmp_path / "out")]) == 0
+    assert "injected failure" in _csv(tmp_path / "out")
+
+
+@pytest.mark.parametrize(
+    "edit, key, problem",
+    [
+        (lambda t: t + '\ncolour = "red"\n', "colour", "unknown key"),
+        (lambda t: t.replace('plant = "model"', 'plant = "gazebo"'), "plant", "must be one of"),
+        (lambda t: t.replace(f'base = "{PAPER_SCENE}"', 'base = "nowhere.toml"'), "base", "base scene not found"),
+        (lambda t: t.replace("values = [0.0, 0.1, 0.3]", "values = []"), "grid[0].values", "non-empty array"),
+        (lambda t: t.replace('keys = ["disturbances[0].bound"]', 'keys = ["disturbances[4].bound"]'),
+         "disturbances[4].bound", "has no element 4"),
+        (lambda t: t.replace("values = [0.0, 0.1, 0.3]", "values = [0.0, -0.1]"), "disturbances[0].bound",
+         "must be >= 0"),
+        (lambda t: t.replace("replicates = 2", "replicates = 0"), "replicates", "must be >= 1"),
+        (lambda t: t.replace('x = "delta"', 'x = "speed"'), "report.x", "must name an axis"),
+        (lambda t: t + '\n[[sample]]\nname = "p"\nkey = "vessels[1].position_m"\nlow = [1.0, 1.0]\nhigh = [0.0, 2.0]\n',
+         "sample[0].low", "low <= high"),
+        (lambda t: t.replace("[set]", "[set\n"), None, "not valid TOML"),
+    ],
+    ids=["unknown-key", "bad-plant", "missing-base", "empty-values", "bad-index", "invalid-run-scene",
+         "zero-replicates", "bad-report-axis", "low-above-high", "unreadable"],
+)
+def test_bad_campaign_file_is_one_line_and_exit_2(campaign_file, tmp_path, capsys, edit, key, problem):
+    campaign_file.write_text(edit(CAMPAIGN))
+    assert main(["campaign", str(campaign_file), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0]
+    assert str(campaign_file) in err[0] and problem in err[0]
+    if key:
+        assert key in err[0]
+
+
+def test_shipped_campaigns_load():
+    for path in sorted((ROOT / "scenes" / "campaigns").glob("*.toml")):
+        assert len(load_campaign(path)) >= 1, path
