@@ -138,6 +138,7 @@ class Scene:
     disturbances: tuple[DisturbanceSpec, ...]
     mujoco: MujocoSettings
     network: NetworkFaults = NetworkFaults()  # sensor noise and radio faults
+    current: tuple[float, float] = (0.0, 0.0)  # uniform, constant ocean current (world frame), m/s
     overrides: tuple[str, ...] = ()  # the --set KEY=VALUE assignments applied on top of the file
 
     @property
@@ -508,12 +509,15 @@ def parse_scene(data: dict, file: str) -> Scene:
         simulation.seed,
     )
     n.finish()
+    c = top.table("current", required=False)
+    current = c.get("velocity_m_s", "vec2", (0.0, 0.0))
+    c.finish()
     top.finish()
     # Leader first, as Topology.vessels orders them.
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
     return Scene(
         file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings,
-        network,
+        network, current,
     )
 
 

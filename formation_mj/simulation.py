@@ -106,7 +106,7 @@ def make_plant(scene: Scene, plant: str) -> Plant:
 
         return ModelPlant(
             scene.plant_models, q0, v0, field, integrator=sim.integrator, step=sim.physics_step, rtol=sim.rtol,
-            atol=sim.atol, input_limits=scene.input_limits, input_gains=scene.input_gains,
+            atol=sim.atol, input_limits=scene.input_limits, input_gains=scene.input_gains, current=scene.current,
         )
     if plant in ("mujoco", "mujoco-fluid"):
         from formation_mj.plants.mujoco_plant import MujocoPlant

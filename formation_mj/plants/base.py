@@ -6,7 +6,15 @@ from typing import Protocol
 
 import numpy as np
 
-__all__ = ["Plant", "PlantDiverged"]
+__all__ = ["Plant", "PlantDiverged", "whole_steps"]
+
+
+def whole_steps(duration: float, step: float) -> int:
+    """Physics steps in ``duration``; raises ValueError unless it is a whole multiple of ``step``."""
+    n = round(duration / step)
+    if n < 1 or abs(n * step - duration) > 1e-9 * duration:
+        raise ValueError(f"duration {duration} s is not a whole multiple of the physics step {step} s")
+    return n
 
 
 class PlantDiverged(RuntimeError):

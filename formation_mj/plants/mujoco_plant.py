@@ -26,7 +26,7 @@ import numpy as np
 from formation_mj.disturbances import DisturbanceField
 from formation_mj.fluid import calibrate
 from formation_mj.mjcf import CompiledScene, compile_scene
-from formation_mj.plants.base import PlantDiverged
+from formation_mj.plants.base import PlantDiverged, whole_steps
 from formation_mj.plants.callback import passive_forces
 from formation_mj.plants.model import fleet_rhs
 from formation_mj.scene import Scene
@@ -58,6 +58,9 @@ class MujocoPlant:
         self._gear = np.array([[m.inertia.m11, m.inertia.m33] for m in scene.models])
         self._zero_tau = np.zeros((len(scene.names), 2))
         self._steps = 0
+        self.current = scene.current
+        if fluid:  # MuJoCo's fluid model takes a uniform current as its wind
+            self.model.opt.wind[:2] = scene.current
         self._stack: contextlib.ExitStack | None = None
         q0, v0 = scene.initial_state()
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
@@ -67,7 +70,7 @@ class MujocoPlant:
         )
 
     def __enter__(self) -> "MujocoPlant":
-        needs_callback = not (self.fluid and self.field.empty)
+        needs_callback = not (self.fluid and self.field.empty)  # the current: fluid model or fleet_rhs
         self._stack = contextlib.ExitStack()
         if needs_callback:
             self._stack.enter_context(passive_forces(self.data, self._passive))
@@ -88,7 +91,7 @@ class MujocoPlant:
             c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
             accel = np.stack([c * delta[:, 0] - s * delta[:, 1], s * delta[:, 0] + c * delta[:, 1], delta[:, 2]], axis=1)
         else:
-            accel = fleet_rhs(self.coeffs, q, qdot, self._zero_tau, delta)
+            accel = fleet_rhs(self.coeffs, q, qdot, self._zero_tau, delta, self.current)
         data.qfrc_passive[self._dof] += self._mass * accel
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -101,7 +104,7 @@ class MujocoPlant:
     def advance(self, tau: np.ndarray, duration: float) -> None:
         if self._stack is None:
             raise RuntimeError("use the plant as a context manager: with MujocoPlant(...) as plant")
-        n = max(1, round(duration / self.step))
+        n = whole_steps(duration, self.step)
         self.data.ctrl[self._act] = self._gear * tau
         self.data.time = self._steps * self.step
         mujoco.mj_step(self.model, self.data, n)
