@@ -236,15 +236,21 @@ def _video_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--speed", type=float, default=1.0, help="simulated seconds per video second")
 
 
+def _scene_command(sub, name: str, help: str, default_out: str | None) -> argparse.ArgumentParser:
+    """A subcommand taking a scene file, --out and --set."""
+    parser = sub.add_parser(name, help=help)
+    parser.add_argument("scene", help="scene file (TOML)")
+    parser.add_argument("--out", help=f"output folder (default: {default_out})" if default_out else "also write its JSON here")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scene key, e.g. --set controller.epsilon=0 (a TOML literal)")
+    return parser
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="formation-mj", description="Formation-control testbed for underactuated surface vessels.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    run = sub.add_parser("run", help="run one scene and write summary, trajectory and figures")
-    run.add_argument("scene", help="scene file (TOML)")
+    run = _scene_command(sub, "run", "run one scene and write summary, trajectory and figures", "runs/SCENE-PLANT")
     run.add_argument("--plant", choices=simulation.PLANTS, default="mujoco", help="which plant to simulate (default: mujoco)")
-    run.add_argument("--out", help="output folder (default: runs/SCENE-PLANT)")
-    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                     help="override a scene key, e.g. --set controller.epsilon=0 (TOML literal)")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--video", action="store_true", help="also write DIR/video.mp4 (headless, EGL)")
     _video_arguments(run)
@@ -265,15 +271,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="rebuild a campaign's results.csv and plots from its records")
     rep.add_argument("dir", help="the campaign's output folder")
     rep.set_defaults(func=_cmd_report)
-    val = sub.add_parser("validate", help="run model, mujoco and mujoco-fluid and compare them")
-    val.add_argument("scene", help="scene file (TOML)")
-    val.add_argument("--out", help="output folder (default: runs/SCENE-validation)")
-    val.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scene key")
+    val = _scene_command(sub, "validate", "run model, mujoco and mujoco-fluid and compare them", "runs/SCENE-validation")
     val.set_defaults(func=_cmd_validate)
-    cal = sub.add_parser("calibrate", help="fit mujoco-fluid's drag to the paper's damping and print the residuals")
-    cal.add_argument("scene", help="scene file (TOML)")
-    cal.add_argument("--out", help="also write calibration.json here")
-    cal.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scene key")
+    cal = _scene_command(sub, "calibrate", "fit mujoco-fluid's drag to the paper's damping and print the residuals",
+                         None)
     cal.set_defaults(func=_cmd_calibrate)
     return parser
 

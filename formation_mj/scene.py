@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from formation_mj.controller import Gains
+from formation_mj.current import Current
 from formation_mj.disturbances import DisturbanceSpec
 from formation_mj.leader import LeaderSchedule, Segment
 from formation_mj.network import NetworkFaults
@@ -138,7 +139,7 @@ class Scene:
     disturbances: tuple[DisturbanceSpec, ...]
     mujoco: MujocoSettings
     network: NetworkFaults = NetworkFaults()  # sensor noise and radio faults
-    current: tuple[float, float] = (0.0, 0.0)  # uniform, constant ocean current (world frame), m/s
+    current: Current = Current()  # ocean current field
     overrides: tuple[str, ...] = ()  # the --set KEY=VALUE assignments applied on top of the file
 
     @property
@@ -510,7 +511,16 @@ def parse_scene(data: dict, file: str) -> Scene:
     )
     n.finish()
     c = top.table("current", required=False)
-    current = c.get("velocity_m_s", "vec2", (0.0, 0.0))
+    gradient = c.get("gradient_per_s", "vec4", (0.0, 0.0, 0.0, 0.0))
+    current = _build(
+        c,
+        None,
+        Current,
+        c.get("velocity_m_s", "vec2", (0.0, 0.0)),
+        (gradient[:2], gradient[2:]),
+        c.get("amplitude_m_s", "vec2", (0.0, 0.0)),
+        c.get("period_s", "float", 0.0),
+    )
     c.finish()
     top.finish()
     # Leader first, as Topology.vessels orders them.

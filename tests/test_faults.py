@@ -34,6 +34,43 @@ def test_a_vessel_at_rest_in_the_water_drifts_with_the_current(plant):
     np.testing.assert_allclose(q[:, 2], q0[:, 2], atol=1e-12)
 
 
+@pytest.mark.parametrize("plant", ["model", "mujoco"])
+def test_a_vessel_at_rest_in_the_water_follows_a_sheared_oscillating_current(plant):
+    """At rest relative to the water it stays so: p_dot = V0 + G p + A sin(2 pi t / T)."""
+    from scipy.integrate import solve_ivp
+
+    v0, g, a, period = np.array([0.05, 0.0]), np.array([[0.0, 0.02], [-0.01, 0.0]]), np.array([0.0, 0.04]), 7.0
+
+    def edit(d):
+        _drifting(d)
+        d["current"] = {"velocity_m_s": v0.tolist(), "gradient_per_s": g.ravel().tolist(),
+                        "amplitude_m_s": a.tolist(), "period_s": period}
+        for vessel in d["vessels"]:
+            h = math.radians(vessel["heading_deg"])
+            world = v0 + g @ np.array(vessel["position_m"])
+            vessel["velocity"] = [world[0] * math.cos(h) + world[1] * math.sin(h),
+                                  -world[0] * math.sin(h) + world[1] * math.cos(h), 0.0]
+    scene = paper_scene(edit)
+    q0, _ = scene.initial_state()
+    with simulation.make_plant(scene, plant) as engine:
+        for _ in range(100):
+            engine.advance(np.zeros((3, 2)), 0.1)
+        q, _ = engine.state()
+    for i in range(3):
+        exact = solve_ivp(lambda t, p: v0 + g @ p + a * math.sin(2 * math.pi * t / period), (0, 10), q0[i, :2],
+                          rtol=1e-12, atol=1e-12).y[:, -1]
+        np.testing.assert_allclose(q[i, :2], exact, atol=1e-8)
+    np.testing.assert_allclose(q[:, 2], q0[:, 2], atol=1e-9)
+
+
+def test_mujoco_fluid_refuses_a_sheared_current():
+    from formation_mj.scene import SceneError
+
+    scene = paper_scene(lambda d: d.update(current={"gradient_per_s": [0.0, 0.01, 0.0, 0.0]}))
+    with pytest.raises(SceneError, match="current.gradient_per_s"):
+        simulation.make_plant(scene, "mujoco-fluid")
+
+
 def test_current_is_the_same_in_the_model_and_mujoco_plants():
     def edit(d):
         d["simulation"]["duration_s"] = 10.0

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from formation_mj.current import Current
 from formation_mj.disturbances import DisturbanceField
 from formation_mj.plants.base import PlantDiverged, whole_steps
 from formation_mj.vessel import VesselModel, body_acceleration, coefficients
@@ -20,33 +21,34 @@ from formation_mj.vessel import VesselModel, body_acceleration, coefficients
 __all__ = ["ModelPlant", "fleet_rhs"]
 
 
-def fleet_rhs(coeffs, q, qdot, tau, delta, current=(0.0, 0.0)):
+def fleet_rhs(coeffs, q, qdot, tau, delta, current=None):
     """Generalized acceleration of every vessel, shape (N, 3).
 
-    With a uniform, constant ocean current V_c the hydrodynamics act on the velocity
-    relative to the water, ``v_r = v - R(theta)^T V_c``: ``v_r_dot = f(v_r) + tau + delta``,
-    and ``v_dot = v_r_dot + omega (u_cy, -u_cx)`` where ``u_c = R^T V_c``.
+    With an ocean current V_c the hydrodynamics act on the velocity relative to the
+    water, ``v_r = v - u_c`` with ``u_c = R(theta)^T V_c``: ``v_r_dot = f(v_r) + tau + delta``
+    and ``v_dot = v_r_dot + omega (u_cy, -u_cx) + R^T dV_c/dt``.
 
     Args:
         coeffs: ``(m, d, alpha)`` arrays of shape (N, 3) (``vessel.coefficients``).
         q, qdot: poses and world-frame velocities, shape (N, 3).
         tau: scaled inputs, shape (N, 2).
         delta: disturbance accelerations (body frame), shape (N, 3).
-        current: world-frame current velocity (V_cx, V_cy), m/s.
+        current: None, or ``(V_c, dV_c/dt)`` at each vessel, world frame, each (N, 2).
     """
     c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
     vx = c * qdot[:, 0] + s * qdot[:, 1]
     vy = -s * qdot[:, 0] + c * qdot[:, 1]
     w = qdot[:, 2]
     v = np.stack([vx, vy, w], axis=1)
-    if current[0] or current[1]:
-        ucx, ucy = c * current[0] + s * current[1], -s * current[0] + c * current[1]
+    if current is None:
+        vdot = body_acceleration(coeffs, v) + delta
+    else:
+        (cx, cy), (rx, ry) = current[0].T, current[1].T
+        ucx, ucy = c * cx + s * cy, -s * cx + c * cy
         relative = v - np.stack([ucx, ucy, np.zeros_like(w)], axis=1)
         vdot = body_acceleration(coeffs, relative) + delta
-        vdot[:, 0] += w * ucy
-        vdot[:, 1] -= w * ucx
-    else:
-        vdot = body_acceleration(coeffs, v) + delta
+        vdot[:, 0] += w * ucy + c * rx + s * ry
+        vdot[:, 1] += -w * ucx - s * rx + c * ry
     vdot[:, 0] += tau[:, 0]
     vdot[:, 2] += tau[:, 1]
     ax = vdot[:, 0] - w * vy
@@ -72,7 +74,7 @@ class ModelPlant:
         atol: float = 1e-12,
         input_limits: np.ndarray | None = None,
         input_gains: np.ndarray | None = None,
-        current: tuple[float, float] = (0.0, 0.0),
+        current: Current = Current(),
     ):
         self.coeffs = coefficients(list(models))
         self.disturbances = disturbances
@@ -82,7 +84,7 @@ class ModelPlant:
         self.n = len(models)
         self.input_limits = input_limits  # (N, 2) bounds on |tau|, like MuJoCo's ctrlrange
         self.input_gains = input_gains  # (N, 2) simulated acceleration per commanded tau (model mismatch)
-        self.current = current  # world-frame ocean current, m/s
+        self.current = current  # ocean current field
         q0 = np.asarray(q0, dtype=float)
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
         v0 = np.asarray(v0, dtype=float)
@@ -109,7 +111,8 @@ class ModelPlant:
     def _f(self, t: float, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         q, qdot = x[: self.n], x[self.n :]
         delta = self.disturbances(t)
-        return np.concatenate([qdot, fleet_rhs(self.coeffs, q, qdot, tau, delta, self.current)])
+        flow = None if self.current.zero else self.current(q[:, :2], qdot[:, :2], t)
+        return np.concatenate([qdot, fleet_rhs(self.coeffs, q, qdot, tau, delta, flow)])
 
     def advance(self, tau: np.ndarray, duration: float) -> None:
         if self.input_limits is not None:

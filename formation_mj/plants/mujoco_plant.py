@@ -29,7 +29,7 @@ from formation_mj.mjcf import CompiledScene, compile_scene
 from formation_mj.plants.base import PlantDiverged, whole_steps
 from formation_mj.plants.callback import passive_forces
 from formation_mj.plants.model import fleet_rhs
-from formation_mj.scene import Scene
+from formation_mj.scene import Scene, SceneError
 from formation_mj.vessel import coefficients
 
 __all__ = ["MujocoPlant"]
@@ -59,8 +59,9 @@ class MujocoPlant:
         self._zero_tau = np.zeros((len(scene.names), 2))
         self._steps = 0
         self.current = scene.current
-        if fluid:  # MuJoCo's fluid model takes a uniform current as its wind
-            self.model.opt.wind[:2] = scene.current
+        if fluid and not scene.current.uniform:
+            raise SceneError(f"{scene.path}: current.gradient_per_s: mujoco-fluid takes only a spatially "
+                             "uniform current (MuJoCo's wind)")
         self._stack: contextlib.ExitStack | None = None
         q0, v0 = scene.initial_state()
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
@@ -91,7 +92,8 @@ class MujocoPlant:
             c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
             accel = np.stack([c * delta[:, 0] - s * delta[:, 1], s * delta[:, 0] + c * delta[:, 1], delta[:, 2]], axis=1)
         else:
-            accel = fleet_rhs(self.coeffs, q, qdot, self._zero_tau, delta, self.current)
+            flow = None if self.current.zero else self.current(q[:, :2], qdot[:, :2], data.time)
+            accel = fleet_rhs(self.coeffs, q, qdot, self._zero_tau, delta, flow)
         data.qfrc_passive[self._dof] += self._mass * accel
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -106,6 +108,8 @@ class MujocoPlant:
             raise RuntimeError("use the plant as a context manager: with MujocoPlant(...) as plant")
         n = whole_steps(duration, self.step)
         self.data.ctrl[self._act] = self._gear * tau
+        if self.fluid and not self.current.zero:  # MuJoCo's wind, held over the control period
+            self.model.opt.wind[:2] = self.current(np.zeros((1, 2)), np.zeros((1, 2)), self.time)[0][0]
         self.data.time = self._steps * self.step
         mujoco.mj_step(self.model, self.data, n)
         self._steps += n
