@@ -14,6 +14,7 @@ a whole fleet (leading array dimensions broadcast).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -151,15 +152,23 @@ class VesselModel:
         return -d * a * abs(vy) ** (a - 1.0) / self.inertia.m22
 
 
+@functools.lru_cache(maxsize=256)
+def _single_coefficients(model: VesselModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    m, d, a = coefficients([model])
+    for array in (m, d, a):
+        array.flags.writeable = False  # shared by every caller
+    return m[0], d[0], a[0]
+
+
 def coefficients(models: list[VesselModel] | VesselModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stack inertias, damping coefficients and exponents into arrays.
 
     Returns:
-        ``(m, d, alpha)``, each of shape (3,) for one model or (N, 3) for a list.
+        ``(m, d, alpha)``, each of shape (3,) for one model (cached, read-only) or (N, 3)
+        for a list.
     """
     if isinstance(models, VesselModel):
-        m, d, a = coefficients([models])
-        return m[0], d[0], a[0]
+        return _single_coefficients(models)
     m = np.array([[x.inertia.m11, x.inertia.m22, x.inertia.m33] for x in models], dtype=float)
     d = np.array([[x.damping.d11, x.damping.d22, x.damping.d33] for x in models], dtype=float)
     a = np.array([x.damping.exponents for x in models], dtype=float)
