@@ -31,7 +31,8 @@ from formation_mj.simulation import Trajectory
 __all__ = ["VideoOptions", "FrameRenderer", "render_video", "CAMERAS"]
 
 CAMERAS = ("follow", "overview", "top")
-TRAIL_POINTS_PER_S = 1.0  # trail vertices per simulated second (each is a line geom)
+TRAIL_TURN_RAD = 0.05  # a trail vertex wherever the path has turned this much since the last one
+TRAIL_MAX_GAP_M = 2.0  # ... or run this far (every vertex is a line geom, which costs render time)
 SLOT_RADIUS_M = 0.08
 WATER_Z = 0.002  # overlays float just above the water plane, m
 
@@ -68,6 +69,19 @@ def _font(size: int) -> ImageFont.ImageFont:
         return ImageFont.load_default()
 
 
+def _trail_vertices(poses: np.ndarray) -> np.ndarray:
+    """Sample indices where a path (K, 3) has turned TRAIL_TURN_RAD or run TRAIL_MAX_GAP_M
+    since the previous vertex: straight legs become one segment."""
+    keys, last = [0], 0
+    direction = np.unwrap(np.arctan2(*np.diff(poses[:, :2], axis=0).T[::-1])) if len(poses) > 1 else np.zeros(0)
+    for j in range(1, len(poses) - 1):
+        turned = abs(direction[j - 1] - direction[last]) if j - 1 >= last else 0.0
+        if turned > TRAIL_TURN_RAD or np.hypot(*(poses[j, :2] - poses[keys[-1], :2])) > TRAIL_MAX_GAP_M:
+            keys.append(j)
+            last = j
+    return np.array(keys, dtype=int)
+
+
 class FrameRenderer:
     """Renders frames of one trajectory; use as a context manager (it owns a GL context)."""
 
@@ -102,6 +116,7 @@ class FrameRenderer:
         self._slots = trajectory.poses[:, self._followers, :2] - trajectory.errors[..., :2]  # p_bar_i, (K, F, 2)
         xy = np.concatenate([trajectory.poses[..., :2].reshape(-1, 2), self._slots.reshape(-1, 2)])
         self._overview = (0.5 * (xy.min(axis=0) + xy.max(axis=0)), xy.max(axis=0) - xy.min(axis=0))
+        self._trail_keys = [_trail_vertices(trajectory.poses[:, i]) for i in range(len(names))]
 
     def __enter__(self) -> "FrameRenderer":
         return self
@@ -166,20 +181,20 @@ class FrameRenderer:
     def _overlays(self, t: float, poses: np.ndarray, slots: np.ndarray, k: int) -> None:
         times, traj = self.traj.time, self.traj
         start = 0 if self.options.trail_s == 0 else int(np.searchsorted(times, t - self.options.trail_s))
-        stride = max(1, int(round(1.0 / (TRAIL_POINTS_PER_S * (times[1] - times[0]))))) if len(times) > 1 else 1
-        picks = list(range(start, k + 1, stride)) + [k]
         for i in range(len(traj.names)):
+            keys = self._trail_keys[i]
+            picks = [start, *keys[np.searchsorted(keys, start, side="right") : np.searchsorted(keys, k, side="right")], k]
             pts = [traj.poses[j, i, :2] for j in picks] + [poses[i, :2]]
-            colour = self._rgba[i] * np.array([1, 1, 1, 0.9], np.float32)
+            colour = self._rgba[i]  # overlays are opaque: transparency costs MuJoCo a sorted pass
             for a, b in zip(pts[:-1], pts[1:]):
                 if np.any(a != b):
                     self._add_line(a, b, colour, 2.0)
         for i, j in self._links:
-            self._add_line(poses[i, :2], poses[j, :2], [0.85, 0.85, 0.85, 0.8], 1.5)
+            self._add_line(poses[i, :2], poses[j, :2], [0.85, 0.85, 0.85, 1.0], 1.5)
         for f, i in enumerate(self._followers):
-            rgba = self._rgba[i].copy()
-            rgba[3] = 0.45
-            self._add_geom(mujoco.mjtGeom.mjGEOM_CYLINDER, [SLOT_RADIUS_M, SLOT_RADIUS_M, 0.001],
+            rgba = 0.5 * self._rgba[i] + 0.5  # a pale disc of the vessel's colour
+            rgba[3] = 1.0
+            self._add_geom(mujoco.mjtGeom.mjGEOM_CYLINDER, [SLOT_RADIUS_M, 0.001, 0.0],
                            [slots[f, 0], slots[f, 1], WATER_Z], rgba)
 
     def _text(self, text: str) -> np.ndarray:
