@@ -48,6 +48,12 @@ class ControllerSingularity(ArithmeticError):
     """The literal law (23) would divide by z3 == 0."""
 
 
+def singularity_message(cross: float) -> str:
+    """What a ControllerSingularity says, given Psi * z2."""
+    return (f"literal law (23) divides by z3 = 0 with Psi*z2 = {cross:.3g} "
+            "(regularise it: epsilon, psi_ratio_bound or yaw_gain_bound > 0)")
+
+
 @dataclasses.dataclass(frozen=True)
 class Gains:
     """Gains of (14), (22), (23) (Section IV: lambda = 2, k1 = 3, k2 = k3 = 1)."""
@@ -187,7 +193,5 @@ class FollowerController:
         if den == 0.0:
             if cross == 0.0:
                 return 0.0
-            raise ControllerSingularity(
-                f"literal law (23) divides by z3 = 0 with Psi*z2 = {cross:.3g} (regularise it: epsilon, psi_ratio_bound or yaw_gain_bound > 0)"
-            )
+            raise ControllerSingularity(singularity_message(cross))
         return -g.k3 * z[2] - g.k2 * cross * z[2] / den

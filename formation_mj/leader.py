@@ -2,7 +2,8 @@
 
 The schedule is a list of segments (duration, surge speed, yaw rate). Targets change
 between segments along a C2 smootherstep of length ``transition_s`` centred on the
-segment boundary; the first one ramps up from rest starting at t = 0. Because the
+segment boundary; the first one ramps, starting at t = 0, from the leader's initial surge
+speed and yaw rate (rest unless the scene gives the leader an initial velocity). Because the
 smootherstep is antisymmetric about its midpoint, a segment keeps its exact integral:
 a turn segment of duration ``pi / r`` turns the leader by 180 degrees.
 
@@ -50,6 +51,8 @@ class LeaderSchedule:
 
     segments: tuple[Segment, ...]
     transition: float  # blend length, s
+    start_speed: float = 0.0  # surge speed target at t = 0, m/s
+    start_yaw_rate: float = 0.0  # yaw rate target at t = 0, rad/s
 
     def __post_init__(self) -> None:
         if not self.segments:
@@ -69,8 +72,8 @@ class LeaderSchedule:
 
         ``turned`` is the integral of r_d from 0 to t.
         """
-        u = du = r = dr = turned = 0.0
-        prev_u = prev_r = 0.0
+        u, du, r, dr, turned = self.start_speed, 0.0, self.start_yaw_rate, 0.0, self.start_yaw_rate * t
+        prev_u, prev_r = self.start_speed, self.start_yaw_rate
         start = 0.0
         for k, seg in enumerate(self.segments):
             centre = 0.5 * self.transition if k == 0 else start

@@ -66,6 +66,8 @@ def summarize(result: RunResult) -> dict:
         "scene_file": str(Path(scene.path).resolve()),
         "scene_overrides": list(scene.overrides),
         "plant": result.plant,
+        "engine": result.engine,
+        "engine_note": result.engine_note or None,
         "integrator": sim.integrator,
         "physics_step_s": sim.physics_step,
         "control_period_s": sim.control_period,

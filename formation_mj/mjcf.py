@@ -5,7 +5,7 @@ Each vessel is its type's MJCF (``models/*.xml``) attached to the world with the
 hull painted in the vessel's colour. Slide x, slide y and the yaw hinge sit at the body
 origin, so ``qpos = (x, y, theta)`` and ``qvel`` is the world-frame velocity. Options:
 the scene's physics step, RK4, no gravity, autoreset off (a blow-up must be seen, not
-silently reset), and fluid density/viscosity only for ``mujoco-fluid``.
+silently reset), contacts and constraints off unless the scene enables collisions, and fluid density/viscosity only for ``mujoco-fluid``.
 """
 
 from __future__ import annotations
@@ -90,6 +90,8 @@ def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray
     world = mujoco.MjSpec.from_file(str(WORLD))
     world.option.timestep = scene.simulation.physics_step
     world.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    if not scene.mujoco.collisions:  # nothing can touch: skip collision detection and the constraint solver
+        world.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
     if fluid is not None:
         world.option.density = scene.mujoco.fluid_density
         world.option.viscosity = fluid.viscosity

@@ -39,6 +39,8 @@ from formation_mj.vessel import ParameterError, VesselModel
 __all__ = ["ReferenceOptions", "Reference", "ReferenceGenerator", "ReferenceSingularity", "feasible_motion"]
 
 LOW_SPEED_ACTIVE_FRACTION = 0.01
+SPEED_SINGULARITY = ("reference surge speed vx_bar is exactly zero: (12) has no solution for omega_bar "
+                     "under the literal low-speed treatment (use low_speed = 'regularized')")
 
 
 class ReferenceSingularity(ArithmeticError):
@@ -114,10 +116,7 @@ def feasible_motion(
     sigma2 = options.speed_scale**2
     if options.low_speed == "literal":
         if vx == 0.0:
-            raise ReferenceSingularity(
-                "reference surge speed vx_bar is exactly zero: (12) has no solution for omega_bar "
-                "under the literal low-speed treatment (use low_speed = 'regularized')"
-            )
+            raise ReferenceSingularity(SPEED_SINGULARITY)
         gain, gain_slope, active = 1.0 / vx, -1.0 / vx**2, False
     else:
         den = vx * vx + sigma2

@@ -42,6 +42,7 @@ __all__ = [
 ]
 
 INTEGRATORS = ("rk4", "adaptive")
+ENGINES = ("auto", "native", "python")  # formation_mj.plants.mujoco_plant
 GAIN_KEYS = ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon", "psi_ratio_bound", "yaw_gain_bound")
 
 
@@ -61,6 +62,7 @@ class Simulation:
     atol: float  # adaptive absolute tolerance
     seed: int  # seeds the random disturbances
     settle_threshold: float  # formation error below which a follower counts as settled, m
+    engine: str = "auto"  # MuJoCo plants: "auto", "native" (C loop) or "python" (reference)
 
     @property
     def substeps(self) -> int:
@@ -299,10 +301,13 @@ def _simulation(top: TomlTable) -> Simulation:
         atol=_positive(t, "atol", default=1e-12),
         seed=t.get("seed", "int", 0),
         settle_threshold=_positive(t, "settle_threshold_m", default=0.05),
+        engine=t.get("engine", "str", "auto"),
     )
     t.finish()
     if sim.seed < 0:
         raise t.error(f"must be >= 0, got {sim.seed!r}", "seed")
+    if sim.engine not in ENGINES:
+        raise t.error(f"must be one of {', '.join(ENGINES)}, got {sim.engine!r}", "engine")
     if sim.integrator not in INTEGRATORS:
         raise t.error(f"must be one of {', '.join(INTEGRATORS)}, got {sim.integrator!r}", "integrator")
     ratio = sim.control_period / sim.physics_step
@@ -399,10 +404,11 @@ def _vessels(top: TomlTable, types: dict[str, VesselType]) -> tuple[VesselSpec, 
     return tuple(specs)
 
 
-def _leader(top: TomlTable, names: set[str]) -> LeaderSpec:
+def _leader(top: TomlTable, vessels: tuple[VesselSpec, ...]) -> LeaderSpec:
     t = top.table("leader")
     vessel = t.get("vessel", "str")
-    if vessel not in names:
+    initial = {v.name: v.velocity for v in vessels}
+    if vessel not in initial:
         raise t.error(f"unknown vessel {vessel!r}", "vessel")
     transition = _positive(t, "transition_s")
     segments = []
@@ -419,7 +425,8 @@ def _leader(top: TomlTable, names: set[str]) -> LeaderSpec:
         s.finish()
     gain = _positive(t, "autopilot_gain_per_s")
     t.finish()
-    schedule = _build(t, "segments", LeaderSchedule, tuple(segments), transition)
+    vx, _, omega = initial[vessel]  # the first segment ramps from the leader's initial motion
+    schedule = _build(t, "segments", LeaderSchedule, tuple(segments), transition, vx, omega)
     return LeaderSpec(vessel, schedule, gain)
 
 
@@ -494,7 +501,7 @@ def parse_scene(data: dict, file: str) -> Scene:
     types = _vessel_types(top, Path(file).resolve().parent)
     vessels = _vessels(top, types)
     names = tuple(v.name for v in vessels)
-    leader = _leader(top, set(names))
+    leader = _leader(top, vessels)
     topology = _topology(top, names, leader.vessel)
     disturbances = _disturbances(top, set(names))
     mujoco_settings = _mujoco(top)

@@ -8,12 +8,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from formation_mj.controller import ControllerSingularity
+from formation_mj.controller import ControllerSingularity, singularity_message
 from formation_mj.disturbances import DisturbanceField
 from formation_mj.leader import LeaderAutopilot
 from formation_mj.network import NetworkController
 from formation_mj.plants.base import Plant, PlantDiverged
-from formation_mj.reference import ReferenceSingularity
+from formation_mj.reference import SPEED_SINGULARITY, ReferenceSingularity
 from formation_mj.scene import Scene
 
 __all__ = ["Trajectory", "RunResult", "network_controller", "make_plant", "run", "PLANTS"]
@@ -78,6 +78,8 @@ class RunResult:
     wall_time: float  # s
     diverged: bool
     reason: str  # why the run stopped early, "" if it did not
+    engine: str = "python"  # "native": loop in C; "native-forces": C forces, Python controller
+    engine_note: str = ""  # why auto fell back to Python, "" if it did not
 
 
 def network_controller(scene: Scene) -> NetworkController:
@@ -96,8 +98,8 @@ def network_controller(scene: Scene) -> NetworkController:
     )
 
 
-def make_plant(scene: Scene, plant: str) -> Plant:
-    """Build the named plant for a scene."""
+def make_plant(scene: Scene, plant: str, engine: str = "auto") -> Plant:
+    """Build the named plant for a scene (``engine``: see ``plants.mujoco_plant``)."""
     q0, v0 = scene.initial_state()
     field = DisturbanceField(scene.names, scene.disturbances, scene.simulation.seed)
     sim = scene.simulation
@@ -111,7 +113,7 @@ def make_plant(scene: Scene, plant: str) -> Plant:
     if plant in ("mujoco", "mujoco-fluid"):
         from formation_mj.plants.mujoco_plant import MujocoPlant
 
-        return MujocoPlant(scene, fluid=plant == "mujoco-fluid")
+        return MujocoPlant(scene, fluid=plant == "mujoco-fluid", engine=engine)
     raise ValueError(f"unknown plant {plant!r} (known: {', '.join(PLANTS)})")
 
 
@@ -120,6 +122,7 @@ def run(
     plant: str = "mujoco",
     *,
     progress: Callable[[float, float], None] | None = None,
+    engine: str | None = None,
 ) -> RunResult:
     """Run a scene's closed loop on a plant.
 
@@ -127,6 +130,9 @@ def run(
         scene: the validated scene.
         plant: a name in PLANTS.
         progress: called as ``progress(t, duration)`` about every 1 % of the run.
+        engine: "auto", "native" or "python" (default: the scene's ``simulation.engine``).
+            With the native engine a MuJoCo plant runs the loop below in C; a scene with
+            network faults (random draws in a fixed order) keeps the Python controller.
 
     Returns:
         The recorded trajectory; a run whose state or controller blows up stops there
@@ -150,35 +156,13 @@ def run(
     diverged, reason, k = False, "", 0
     report_every = max(1, steps // 100)
     start = clock.perf_counter()
-    with make_plant(scene, plant) as engine:
-        for k in range(steps + 1):
-            t = k * sim.control_period
-            q, v = engine.state()
-            rec["poses"][k], rec["velocities"][k] = q, v
-            try:
-                out = controller.step(t, q, v)
-            except (ControllerSingularity, ReferenceSingularity) as exc:
-                diverged, reason = True, f"t = {t:.3f} s: {exc}"
-                break
-            rec["inputs"][k] = out.tau
-            for i, name in enumerate(followers):
-                o = out.followers[name]
-                rec["z"][k, i], rec["errors"][k, i], rec["psi"][k, i] = o.z, o.error, o.psi
-                rec["references"][k, i] = q[scene.names.index(name)] - o.error
-                rec["low_speed"][k, i] = o.reference.low_speed_active
-            if not np.all(np.isfinite(out.tau)):
-                diverged, reason = True, f"t = {t:.3f} s: non-finite control input"
-                break
-            if k == steps:
-                break
-            try:
-                engine.advance(out.tau, sim.control_period)
-            except PlantDiverged as exc:
-                diverged, reason = True, str(exc)
-                k += 1
-                break
-            if progress is not None and k % report_every == 0:
-                progress(t, sim.duration)
+    with make_plant(scene, plant, engine or sim.engine) as engine_plant:
+        native = getattr(engine_plant, "engine", "python") == "native" and scene.network.perfect
+        note = getattr(engine_plant, "engine_note", "")
+        if native:
+            diverged, reason, k = _run_native(engine_plant, rec, steps, sim, report_every, progress)
+        else:
+            diverged, reason, k = _run_python(engine_plant, controller, rec, scene, report_every, progress)
     wall = clock.perf_counter() - start
     kept = k + 1 if not diverged else max(k, 1)
     rec = {key: value[:kept] for key, value in rec.items()}
@@ -191,4 +175,56 @@ def run(
         saturated=np.any(np.abs(rec["inputs"]) > scene.input_limits, axis=-1),
         **rec,
     )
-    return RunResult(scene, plant, trajectory, wall, diverged, reason)
+    label = "native" if native else ("native-forces" if getattr(engine_plant, "engine", "") == "native" else "python")
+    return RunResult(scene, plant, trajectory, wall, diverged, reason, label, note)
+
+
+def _run_python(engine, controller, rec, scene, report_every, progress) -> tuple[bool, str, int]:
+    """The loop in Python; returns ``(diverged, reason, k)`` with rows ``0 .. kept - 1`` valid."""
+    sim, followers = scene.simulation, scene.topology.order
+    steps = sim.control_steps
+    diverged, reason, k = False, "", 0
+    for k in range(steps + 1):
+        t = k * sim.control_period
+        q, v = engine.state()
+        rec["poses"][k], rec["velocities"][k] = q, v
+        try:
+            out = controller.step(t, q, v)
+        except (ControllerSingularity, ReferenceSingularity) as exc:
+            return True, f"t = {t:.3f} s: {exc}", k
+        rec["inputs"][k] = out.tau
+        for i, name in enumerate(followers):
+            o = out.followers[name]
+            rec["z"][k, i], rec["errors"][k, i], rec["psi"][k, i] = o.z, o.error, o.psi
+            rec["references"][k, i] = q[scene.names.index(name)] - o.error
+            rec["low_speed"][k, i] = o.reference.low_speed_active
+        if not np.all(np.isfinite(out.tau)):
+            return True, f"t = {t:.3f} s: non-finite control input", k
+        if k == steps:
+            break
+        try:
+            engine.advance(out.tau, sim.control_period)
+        except PlantDiverged as exc:
+            return True, str(exc), k + 1
+        if progress is not None and k % report_every == 0:
+            progress(t, sim.duration)
+    return diverged, reason, k
+
+
+def _run_native(engine, rec, steps, sim, report_every, progress) -> tuple[bool, str, int]:
+    """The same loop in C (``MujocoPlant.run_native``), in chunks of ``report_every`` instants."""
+    for k0 in range(0, steps + 1, report_every):
+        k1 = min(k0 + report_every, steps + 1)
+        status, k, cross, problem = engine.run_native(rec, k0, k1, steps)
+        t = k * sim.control_period
+        if status in (1, 2):  # MuJoCo warning, non-finite state: rows 0 .. k are valid
+            return True, problem, k + 1
+        if status == 3:
+            return True, f"t = {t:.3f} s: non-finite control input", k
+        if status == 4:
+            return True, f"t = {t:.3f} s: {singularity_message(cross)}", k
+        if status == 5:
+            return True, f"t = {t:.3f} s: {SPEED_SINGULARITY}", k
+        if progress is not None and k1 <= steps:
+            progress((k1 - 1) * sim.control_period, sim.duration)
+    return False, "", steps

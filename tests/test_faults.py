@@ -93,9 +93,9 @@ def test_plant_scale_changes_the_plant_not_the_controller():
     q0, v0 = scene.initial_state()
     for plant in (simulation.make_plant(scene, "model"), MujocoPlant(scene)):
         with plant:
-            plant.advance(np.array([[0, 0], [0, 0], [1.0, 0]]), 0.005)
+            plant.advance(np.array([[0, 0], [0, 0], [1.0, 0]]), 0.01)
             _, v = plant.state()
-        assert v[2, 0] == pytest.approx(0.5 * 0.005, rel=1e-3)
+        assert v[2, 0] == pytest.approx(0.5 * 0.01, rel=2e-3)
 
 
 def test_step_and_gust_disturbances_have_their_shape_and_bound():

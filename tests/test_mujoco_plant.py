@@ -1,6 +1,7 @@
 """The MuJoCo plants: models compile, the engine reproduces the paper's equations, the
 callback is process-safe, and the fluid plant still forms the triangle."""
 
+import contextlib
 from pathlib import Path
 
 import mujoco
@@ -141,28 +142,38 @@ def test_callback_is_restored_after_an_exception_inside_a_run(monkeypatch):
         mujoco.set_mjcb_passive(None)
 
 
-def test_two_plants_in_one_process_do_not_cross_talk():
-    """Interleaved steps of two MuJoCo plants (one disturbed) give each its solo trajectory."""
+@pytest.mark.parametrize("engine", ["native", "python"])
+def test_two_plants_in_one_process_do_not_cross_talk(engine):
+    """Interleaved steps of two MuJoCo plants (one disturbed) give each its solo trajectory,
+    with the passive forces dispatched in C (native) or in Python."""
     quiet = paper_scene(lambda d: d["simulation"].update(duration_s=3.0))
 
     def disturbed_edit(d):
         d["simulation"]["duration_s"] = 3.0
         d["disturbances"] = [{"vessel": "vessel1", "axis": "x", "kind": "constant", "bound": 0.3}]
     disturbed = paper_scene(disturbed_edit)
-    solo = {name: simulation.run(scene, "mujoco").trajectory.poses for name, scene in (("a", quiet), ("b", disturbed))}
-    plants = {"a": MujocoPlant(quiet), "b": MujocoPlant(disturbed)}
-    controllers = {"a": simulation.network_controller(quiet), "b": simulation.network_controller(disturbed)}
-    poses = {"a": [], "b": []}
-    h = quiet.simulation.control_period
-    with plants["a"], plants["b"]:
-        for k in range(quiet.simulation.control_steps + 1):
-            for name in ("a", "b"):
-                q, v = plants[name].state()
-                poses[name].append(q)
-                if k < quiet.simulation.control_steps:
-                    plants[name].advance(controllers[name].step(k * h, q, v).tau, h)
-    for name in ("a", "b"):
-        np.testing.assert_array_equal(np.array(poses[name]), solo[name])
+
+    def interleaved(scenes):
+        plants = [MujocoPlant(scene, engine=engine) for scene in scenes]
+        controllers = [simulation.network_controller(scene) for scene in scenes]
+        poses = [[] for _ in scenes]
+        h = quiet.simulation.control_period
+        with contextlib.ExitStack() as stack:
+            for plant in plants:
+                stack.enter_context(plant)
+            for k in range(quiet.simulation.control_steps + 1):
+                for plant, controller, path in zip(plants, controllers, poses):
+                    q, v = plant.state()
+                    path.append(q)
+                    if k < quiet.simulation.control_steps:
+                        plant.advance(controller.step(k * h, q, v).tau, h)
+        return [np.array(path) for path in poses]
+
+    solo = interleaved([quiet])[0], interleaved([disturbed])[0]
+    together = interleaved([quiet, disturbed])
+    assert np.abs(solo[1] - solo[0]).max() > 1e-3  # the disturbance shows
+    for alone, shared in zip(solo, together):
+        np.testing.assert_array_equal(shared, alone)
 
 
 def test_unstable_run_stops_with_a_clear_message():

@@ -82,18 +82,19 @@ def test_rk4_converges_to_the_adaptive_solution():
     """Fixed-step RK4 against DOP853 at rtol 1e-10 over the first 5 s of the closed loop.
 
     Both see the same sampled controller, so they differ only by integration error:
-    below 1e-6 m at the default 5 ms step, and smaller at 2.5 ms (the |v|^alpha damping
-    with alpha < 2 is not C2 at v = 0, so the order is below four while vessels start from rest).
+    a few micrometres at the default 10 ms step, and less than a quarter of that at 5 ms
+    (the |v|^alpha damping with alpha < 2 is not C2 at v = 0, so the order is below four
+    while vessels start from rest).
     """
     def run(integrator, step):
         def edit(d):
             d["simulation"].update(duration_s=5.0, integrator=integrator, physics_step_s=step)
         return simulation.run(paper_scene(edit), "model").trajectory.poses
 
-    reference = run("adaptive", 0.005)
-    coarse = np.max(np.abs(run("rk4", 0.005) - reference))
-    fine = np.max(np.abs(run("rk4", 0.0025) - reference))
-    assert coarse < 1e-6
+    reference = run("adaptive", 0.01)
+    coarse = np.max(np.abs(run("rk4", 0.01) - reference))
+    fine = np.max(np.abs(run("rk4", 0.005) - reference))
+    assert coarse < 5e-6
     assert fine < coarse / 4
 
 

@@ -14,11 +14,16 @@ velocity-dependent added-mass terms) supplies all hydrodynamics; the body has ma
 both surge and sway (MuJoCo applies no added-mass inertia) and yaw inertia m33; the
 callback adds only the disturbances, as forces ``m * delta``. The controller keeps its
 nominal paper model: physics it was not designed on.
+
+``engine``: ``"native"`` runs the callback in C (``formation_mj.native``, the same
+equations as ``fleet_rhs``) and lets ``run_native`` run the whole control loop in C;
+``"python"`` is the reference implementation; ``"auto"`` takes native where it builds.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 
 import mujoco
 import numpy as np
@@ -27,12 +32,33 @@ from formation_mj.disturbances import DisturbanceField
 from formation_mj.fluid import calibrate
 from formation_mj.mjcf import CompiledScene, compile_scene
 from formation_mj.plants.base import PlantDiverged, whole_steps
-from formation_mj.plants.callback import passive_forces
+from formation_mj.plants.callback import native_can_chain, native_forces, passive_forces
 from formation_mj.plants.model import fleet_rhs
-from formation_mj.scene import Scene, SceneError
+from formation_mj.scene import ENGINES, Scene, SceneError
 from formation_mj.vessel import coefficients
 
-__all__ = ["MujocoPlant"]
+__all__ = ["MujocoPlant", "resolve_engine"]
+
+
+def resolve_engine(engine: str) -> tuple[str, str]:
+    """``(engine, why)``: "native" or "python", and why auto fell back to Python ("" if not)."""
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})")
+    if engine == "python":
+        return "python", ""
+    from formation_mj import native
+
+    try:
+        native.load()
+    except native.NativeUnavailable as exc:
+        if engine == "native":
+            raise
+        return "python", str(exc)
+    if not native_can_chain():
+        if engine == "native":
+            raise RuntimeError("a Python passive callback is installed: the native engine cannot chain to it")
+        return "python", "a Python passive callback is installed"
+    return "native", ""
 
 _WARNINGS = {int(v): name for name, v in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"}
 
@@ -40,8 +66,12 @@ _WARNINGS = {int(v): name for name, v in mujoco.mjtWarning.__members__.items() i
 class MujocoPlant:
     """A scene in MuJoCo, paper forces (``fluid=False``) or MuJoCo's fluid model."""
 
-    def __init__(self, scene: Scene, *, fluid: bool = False, compiled: CompiledScene | None = None):
+    def __init__(
+        self, scene: Scene, *, fluid: bool = False, compiled: CompiledScene | None = None, engine: str = "auto"
+    ):
         self.name = "mujoco-fluid" if fluid else "mujoco"
+        self.scene = scene
+        self.engine, self.engine_note = resolve_engine(engine)
         self.fluid = fluid
         self.calibration = calibrate(scene) if fluid else None
         self.compiled = compiled or compile_scene(scene, fluid=self.calibration)
@@ -73,7 +103,13 @@ class MujocoPlant:
     def __enter__(self) -> "MujocoPlant":
         needs_callback = not (self.fluid and self.field.empty)  # the current: fluid model or fleet_rhs
         self._stack = contextlib.ExitStack()
-        if needs_callback:
+        if needs_callback and self.engine == "native":
+            from formation_mj.native.structs import pack_forces
+
+            self._forces = pack_forces(self._qpos, self._dof, self._mass, self.scene.plant_models, self.field,
+                                       self.current, self.fluid)
+            self._stack.enter_context(native_forces(self.data, self._forces))
+        elif needs_callback:
             self._stack.enter_context(passive_forces(self.data, self._passive))
         return self
 
@@ -113,8 +149,44 @@ class MujocoPlant:
         self.data.time = self._steps * self.step
         mujoco.mj_step(self.model, self.data, n)
         self._steps += n
+        problem = self._problem()
+        if problem:
+            raise PlantDiverged(problem)
+
+    def _problem(self) -> str:
+        """Why the state cannot be trusted after the last step ("" if it can)."""
         warned = [name for index, name in _WARNINGS.items() if self.data.warning[index].number]
         if warned:
-            raise PlantDiverged(f"MuJoCo warning {', '.join(warned)} at t = {self.time:.3f} s")
+            return f"MuJoCo warning {', '.join(warned)} at t = {self.time:.3f} s"
         if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
-            raise PlantDiverged(f"non-finite MuJoCo state at t = {self.time:.3f} s")
+            return f"non-finite MuJoCo state at t = {self.time:.3f} s"
+        return ""
+
+    def run_native(self, record: dict[str, np.ndarray], k0: int, k1: int, last: int) -> tuple[int, int, float, str]:
+        """The closed loop in C (``fleet.c: fm_run``) for control instants ``k0 .. k1 - 1``.
+
+        Writes rows of ``record`` (``simulation.run``'s arrays) in place; instant ``last``
+        is recorded but not advanced. Returns ``(status, k, detail, problem)``: fleet.c's
+        status, the instant it stopped at, the status's number (Psi z2 of a singular yaw
+        law) and, for a plant problem, the same message ``advance`` would raise.
+        """
+        from formation_mj import native
+        from formation_mj.native.structs import pack_loop, pack_record
+
+        if self._stack is None or self.engine != "native":
+            raise RuntimeError("run_native needs the native engine, inside the plant's context")
+        if getattr(self, "_loop", None) is None:
+            self._loop = pack_loop(self.scene, self.compiled, self.fluid)
+            self._loop.struct.physics_steps = self._steps
+            self._mj_step = ctypes.cast(native.mujoco_library().mj_step, ctypes.c_void_p)
+        if getattr(self, "_record", None) is None or self._record.arrays[0] is not record["poses"]:
+            self._record = pack_record(record)
+        k, detail = ctypes.c_int(k0), ctypes.c_double(0.0)
+        with native.timers_off():
+            status = native.load().fm_run(
+                self.model._address, self.data._address, self._loop.pointer, self._record.pointer, k0, k1, last,
+                ctypes.byref(k), ctypes.byref(detail), self._mj_step,
+            )
+        self._steps = self._loop.struct.physics_steps
+        problem = self._problem() if status in (1, 2) else ""
+        return status, k.value, detail.value, problem

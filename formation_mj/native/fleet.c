@@ -1,0 +1,506 @@
+// Compiled closed loop of formation-mj: the passive-force callback of the MuJoCo plants
+// and the whole network's controller, stepping MuJoCo without returning to Python.
+//
+// Every function here is a line-by-line port of the Python reference implementation
+// named in its comment (formation_mj/...); tests/test_native.py checks the two agree to
+// round-off on every feature. Units are those of the Python functions.
+//
+// Built at first use against the installed MuJoCo's headers (formation_mj/native/__init__.py).
+
+#include <math.h>
+#include <string.h>
+
+#include <mujoco/mjdata.h>
+#include <mujoco/mjmodel.h>
+
+#define FM_MAX_PLANTS 256
+
+// ---------------------------------------------------------------------------------------
+// vessel.py: the paper's (f_x, f_y, f_omega) and their Jacobian
+
+typedef struct {
+  const double* m;      // (n, 3) m11, m22, m33
+  const double* d;      // (n, 3) d11, d22, d33
+  const double* alpha;  // (n, 3) damping exponents
+} fm_coeffs;
+
+static double sgn(double x) { return (x > 0) - (x < 0); }
+
+// |x|^a; pow(|x|, 1) == |x| and pow(|x|, 0) == 1 exactly, so the shortcuts change no bit
+static double power(double x, double a) { return a == 1.0 ? fabs(x) : a == 0.0 ? 1.0 : pow(fabs(x), a); }
+
+// vessel._accel
+static void body_acceleration(const fm_coeffs* c, int i, const double v[3], double out[3]) {
+  const double* m = c->m + 3 * i;
+  double damp[3];
+  for (int k = 0; k < 3; k++) damp[k] = c->d[3 * i + k] * power(v[k], c->alpha[3 * i + k]) * sgn(v[k]);
+  out[0] = m[1] / m[0] * v[1] * v[2] - damp[0] / m[0];
+  out[1] = -m[0] / m[1] * v[0] * v[2] - damp[1] / m[1];
+  out[2] = (m[0] - m[1]) / m[2] * v[0] * v[1] - damp[2] / m[2];
+}
+
+// vessel.body_acceleration_jacobian, row major
+static void body_acceleration_jacobian(const fm_coeffs* c, int i, const double v[3], double J[9]) {
+  const double* m = c->m + 3 * i;
+  double slope[3];
+  for (int k = 0; k < 3; k++)
+    slope[k] = c->d[3 * i + k] * c->alpha[3 * i + k] * power(v[k], c->alpha[3 * i + k] - 1.0);
+  double cc = (m[0] - m[1]) / m[2];
+  J[0] = -slope[0] / m[0]; J[1] = m[1] / m[0] * v[2];   J[2] = m[1] / m[0] * v[1];
+  J[3] = -m[0] / m[1] * v[2]; J[4] = -slope[1] / m[1]; J[5] = -m[0] / m[1] * v[0];
+  J[6] = cc * v[1];           J[7] = cc * v[0];         J[8] = -slope[2] / m[2];
+}
+
+// ---------------------------------------------------------------------------------------
+// plants/mujoco_plant.py: the passive-force callback
+
+typedef struct {
+  int n;
+  const int* qadr;      // (n, 3) qpos addresses of x, y, yaw
+  const int* dadr;      // (n, 3) dof addresses
+  const double* mass;   // (n, 3) body (m, m, izz) of the compiled model
+  fm_coeffs plant;      // the simulated models
+  int fluid;            // 1: MuJoCo's fluid model does the hydrodynamics, add disturbances only
+  // disturbances.DisturbanceField: constant + sinusoids + steps/gusts, body frame
+  const double* dconst;  // (n, 3)
+  int nterm;
+  const int* tindex;     // (nterm, 2) vessel, axis
+  const double* tamp;    // (nterm,)
+  const double* tomega;
+  const double* tphase;
+  int npulse;
+  const double* pulse;   // (npulse, 5) vessel, axis, amplitude, start, length (0: step)
+  // current.Current: V0 + G p + A sin(2 pi t / T)
+  int current;
+  double cv0[2], cg[4], camp[2], cperiod;
+} fm_forces;
+
+// Written under Python's GIL, read by fm_passive without it (ctypes releases the GIL in
+// fm_run): an entry's forces are stored before its data pointer is published, atomically.
+static struct {
+  const mjData* data;
+  const fm_forces* forces;
+} registry[FM_MAX_PLANTS];
+static mjfGeneric fallback = 0;  // the callback installed before ours, for any other MjData
+
+// disturbances.DisturbanceField.__call__
+static void disturbance(const fm_forces* f, double t, double* out /* (n, 3) */) {
+  memcpy(out, f->dconst, sizeof(double) * 3 * f->n);
+  for (int k = 0; k < f->nterm; k++)
+    out[3 * f->tindex[2 * k] + f->tindex[2 * k + 1]] += f->tamp[k] * sin(f->tomega[k] * t + f->tphase[k]);
+  for (int k = 0; k < f->npulse; k++) {
+    const double* p = f->pulse + 5 * k;
+    int slot = 3 * (int)p[0] + (int)p[1];
+    if (t < p[3]) continue;
+    if (p[4] == 0.0) out[slot] += p[2];
+    else if (t < p[3] + p[4]) out[slot] += p[2] * 0.5 * (1.0 - cos(2.0 * M_PI * (t - p[3]) / p[4]));
+  }
+}
+
+// current.Current.__call__ for one vessel
+static void current_at(const fm_forces* f, const double p[2], const double pdot[2], double t,
+                       double vc[2], double rate[2]) {
+  for (int k = 0; k < 2; k++) {
+    vc[k] = f->cv0[k] + (p[0] * f->cg[2 * k] + p[1] * f->cg[2 * k + 1]);
+    rate[k] = pdot[0] * f->cg[2 * k] + pdot[1] * f->cg[2 * k + 1];
+  }
+  if (f->cperiod) {
+    double w = 2 * M_PI / f->cperiod;
+    for (int k = 0; k < 2; k++) {
+      vc[k] = vc[k] + f->camp[k] * sin(w * t);
+      rate[k] = rate[k] + f->camp[k] * w * cos(w * t);
+    }
+  }
+}
+
+// plants.model.fleet_rhs with tau = 0 (or the rotated disturbance for the fluid plant)
+static void add_forces(const fm_forces* f, const mjData* d, double* qfrc) {
+  double delta[3 * f->n];
+  disturbance(f, d->time, delta);
+  for (int i = 0; i < f->n; i++) {
+    const int* qa = f->qadr + 3 * i;
+    const int* da = f->dadr + 3 * i;
+    double th = d->qpos[qa[2]], c = cos(th), s = sin(th);
+    double qd0 = d->qvel[da[0]], qd1 = d->qvel[da[1]], w = d->qvel[da[2]];
+    const double* dl = delta + 3 * i;
+    double acc[3];
+    if (f->fluid) {
+      acc[0] = c * dl[0] - s * dl[1];
+      acc[1] = s * dl[0] + c * dl[1];
+      acc[2] = dl[2];
+    } else {
+      double v[3] = {c * qd0 + s * qd1, -s * qd0 + c * qd1, w}, vdot[3];
+      if (!f->current) {
+        body_acceleration(&f->plant, i, v, vdot);
+        for (int k = 0; k < 3; k++) vdot[k] += dl[k];
+      } else {
+        double p[2] = {d->qpos[qa[0]], d->qpos[qa[1]]}, pd[2] = {qd0, qd1}, vc[2], rate[2];
+        current_at(f, p, pd, d->time, vc, rate);
+        double ucx = c * vc[0] + s * vc[1], ucy = -s * vc[0] + c * vc[1];
+        double rel[3] = {v[0] - ucx, v[1] - ucy, v[2] - 0.0};
+        body_acceleration(&f->plant, i, rel, vdot);
+        for (int k = 0; k < 3; k++) vdot[k] += dl[k];
+        vdot[0] += w * ucy + c * rate[0] + s * rate[1];
+        vdot[1] += -w * ucx - s * rate[0] + c * rate[1];
+      }
+      double ax = vdot[0] - w * v[1], ay = vdot[1] + w * v[0];
+      acc[0] = c * ax - s * ay;
+      acc[1] = s * ax + c * ay;
+      acc[2] = vdot[2];
+    }
+    for (int k = 0; k < 3; k++) qfrc[da[k]] += f->mass[3 * i + k] * acc[k];
+  }
+}
+
+// The mjcb_passive of every native plant: dispatch by MjData, else the previous callback.
+void fm_passive(const mjModel* m, mjData* d) {
+  for (int k = 0; k < FM_MAX_PLANTS; k++)
+    if (__atomic_load_n(&registry[k].data, __ATOMIC_ACQUIRE) == d) {
+      add_forces(registry[k].forces, d, d->qfrc_passive);
+      return;
+    }
+  if (fallback) fallback(m, d);
+}
+
+int fm_register(const mjData* d, const fm_forces* f) {
+  for (int k = 0; k < FM_MAX_PLANTS; k++)
+    if (!registry[k].data) {
+      registry[k].forces = f;
+      __atomic_store_n(&registry[k].data, d, __ATOMIC_RELEASE);
+      return 0;
+    }
+  return -1;
+}
+
+void fm_unregister(const mjData* d) {
+  for (int k = 0; k < FM_MAX_PLANTS; k++)
+    if (registry[k].data == d) __atomic_store_n(&registry[k].data, (const mjData*)0, __ATOMIC_RELEASE);
+}
+
+void fm_set_fallback(mjfGeneric f) { fallback = f; }
+
+// ---------------------------------------------------------------------------------------
+// The network's controller (network.NetworkController with a perfect network)
+
+typedef struct {
+  int n, leader;
+  fm_coeffs nominal;
+  // leader.LeaderSchedule and LeaderAutopilot
+  int nseg;
+  const double* seg;  // (nseg, 3) duration, surge speed, yaw rate
+  double transition, start_speed, start_yaw_rate, autopilot_gain;
+  // controller.Gains and reference.ReferenceOptions
+  double lambda1, lambda2, lambda3, k1, k2, k3, epsilon, psi_ratio_bound, yaw_gain_bound;
+  int literal_speed;  // 1: low_speed = "literal"
+  double sigma;
+  int initial_heading;  // 0 neighbours, 1 own, 2 motion
+  double period;        // control period, s
+  // topology: followers in breadth-first order and their links
+  int nf;
+  const int* order;       // (nf,) vessel index of each follower
+  const int* link_start;  // (nf + 1,)
+  const int* neighbour;   // (nlinks,) vessel index
+  const double* weight;   // (nlinks,)
+  const double* offset;   // (nlinks, 2)
+  // MuJoCo
+  const int* qadr;
+  const int* dadr;
+  const int* aadr;     // (n, 2) actuator ids
+  const double* gear;  // (n, 2) nominal m11, m33
+  int substeps;
+  double step;  // physics step, s
+  int wind;     // mujoco-fluid with a current: MuJoCo's wind, held over each control period
+  double wv0[2], wamp[2], wperiod;
+  // controller state
+  double* theta_bar;  // (nf,)
+  int* theta_set;     // (nf,)
+  double* last;       // (nf, 2) omega_bar, omega_bar_dot of the last update
+  int leader_set;
+  double leader_heading0;
+  double* previous;   // (n, 7) last instant's messages
+  int* has_previous;  // (n,)
+  long physics_steps;  // taken so far
+} fm_loop;
+
+typedef struct {
+  double* poses;       // (K, n, 3)
+  double* velocities;  // (K, n, 3)
+  double* inputs;      // (K, n, 2)
+  double* z;           // (K, nf, 3)
+  double* errors;      // (K, nf, 3)
+  double* references;  // (K, nf, 3)
+  double* psi;         // (K, nf)
+  unsigned char* low_speed;  // (K, nf)
+} fm_record;
+
+enum {
+  FM_OK = 0,
+  FM_WARNING = 1,        // MuJoCo raised a warning
+  FM_NONFINITE = 2,      // non-finite MuJoCo state
+  FM_BAD_INPUT = 3,      // non-finite control input
+  FM_YAW_SINGULAR = 4,   // literal (23) with z3 == 0; detail = Psi * z2
+  FM_SPEED_SINGULAR = 5  // literal (12) with vx_bar == 0
+};
+
+// leader._smootherstep
+static void smootherstep(double x, double out[3]) {
+  if (x <= 0.0) { out[0] = out[1] = out[2] = 0.0; return; }
+  if (x >= 1.0) { out[0] = 1.0; out[1] = 0.0; out[2] = x - 0.5; return; }
+  out[0] = x * x * x * (10.0 + x * (-15.0 + 6.0 * x));
+  out[1] = 30.0 * x * x * (1.0 - x) * (1.0 - x);
+  out[2] = x * x * x * x * (2.5 + x * (-3.0 + x));
+}
+
+// leader.LeaderSchedule.targets: u, du, r, dr, turned
+static void targets(const fm_loop* c, double t, double out[5]) {
+  double u = c->start_speed, du = 0, r = c->start_yaw_rate, dr = 0, turned = c->start_yaw_rate * t;
+  double prev_u = c->start_speed, prev_r = c->start_yaw_rate, start = 0, T = c->transition;
+  for (int k = 0; k < c->nseg; k++) {
+    const double* seg = c->seg + 3 * k;
+    double centre = k == 0 ? 0.5 * T : start;
+    double x0 = 0.5 - centre / T, s[3], s0[3];
+    smootherstep((t - centre) / T + 0.5, s);
+    smootherstep(x0, s0);
+    double step_u = seg[1] - prev_u, step_r = seg[2] - prev_r;
+    u += step_u * s[0];
+    du += step_u * s[1] / T;
+    r += step_r * s[0];
+    dr += step_r * s[1] / T;
+    turned += step_r * T * (s[2] - s0[2]);
+    prev_u = seg[1], prev_r = seg[2];
+    start += seg[0];
+  }
+  out[0] = u, out[1] = du, out[2] = r, out[3] = dr, out[4] = turned;
+}
+
+// leader.LeaderAutopilot.step
+static void autopilot(fm_loop* c, double t, double heading, const double v[3], double tau[2]) {
+  if (!c->leader_set) c->leader_set = 1, c->leader_heading0 = heading;
+  double tg[5], f[3], k = c->autopilot_gain;
+  targets(c, t, tg);
+  body_acceleration(&c->nominal, c->leader, v, f);
+  double heading_error = heading - (c->leader_heading0 + tg[4]);
+  tau[0] = tg[1] + k * (tg[0] - v[0]) - f[0];
+  tau[1] = tg[3] - 2 * k * (v[2] - tg[2]) - k * k * heading_error - f[2];
+}
+
+// broadcast.make_broadcast: heading, velocity (2), acceleration (2), jerk (2)
+static void broadcast(const fm_loop* c, int i, double heading, const double v[3], const double tau[2],
+                      double msg[7]) {
+  double vdot[3], J[9], vddot[3];
+  body_acceleration(&c->nominal, i, v, vdot);
+  vdot[0] += tau[0];
+  vdot[2] += tau[1];
+  body_acceleration_jacobian(&c->nominal, i, v, J);
+  for (int r = 0; r < 3; r++) vddot[r] = J[3 * r] * vdot[0] + J[3 * r + 1] * vdot[1] + J[3 * r + 2] * vdot[2];
+  double w = v[2];
+  double ab[2] = {vdot[0] - w * v[1], vdot[1] + w * v[0]};
+  double abd[2] = {vddot[0] - vdot[2] * v[1] - w * vdot[1], vddot[1] + vdot[2] * v[0] + w * vdot[0]};
+  double jb[2] = {abd[0] + w * -ab[1], abd[1] + w * ab[0]};
+  double cs = cos(heading), sn = sin(heading);
+  msg[0] = heading;
+  msg[1] = cs * v[0] - sn * v[1], msg[2] = sn * v[0] + cs * v[1];
+  msg[3] = cs * ab[0] - sn * ab[1], msg[4] = sn * ab[0] + cs * ab[1];
+  msg[5] = cs * jb[0] - sn * jb[1], msg[6] = sn * jb[0] + cs * jb[1];
+}
+
+// broadcast.lift
+static double lift(double angle, double near) { return near + remainder(angle - near, 2.0 * M_PI); }
+
+// reference.feasible_motion; returns FM_SPEED_SINGULAR under the literal treatment at vx_bar == 0
+static int feasible_motion(const fm_loop* c, int i, double heading, const double vel[2], const double acc[2],
+                           const double jerk[2], double vbar[2], double* omega, double vdot[2],
+                           double* omega_dot, int* active) {
+  double cs = cos(heading), sn = sin(heading);
+  double vx = cs * vel[0] + sn * vel[1], vy = -sn * vel[0] + cs * vel[1];
+  double ax = cs * acc[0] + sn * acc[1], ay = -sn * acc[0] + cs * acc[1];
+  double jy = -sn * jerk[0] + cs * jerk[1];
+  double sigma2 = c->sigma * c->sigma, gain, gain_slope;
+  if (c->literal_speed) {
+    if (vx == 0.0) return FM_SPEED_SINGULAR;
+    gain = 1.0 / vx, gain_slope = -1.0 / (vx * vx), *active = 0;
+  } else {
+    double den = vx * vx + sigma2;
+    gain = vx / den, gain_slope = (sigma2 - vx * vx) / (den * den);
+    *active = sigma2 / den > 0.01;  // reference.LOW_SPEED_ACTIVE_FRACTION
+  }
+  const double* m = c->nominal.m + 3 * i;
+  double d22 = c->nominal.d[3 * i + 1], a22 = c->nominal.alpha[3 * i + 1];
+  double k = 1.0 / (m[0] / m[1] - 1.0);
+  double sway = vy ? -d22 * power(vy, a22) * copysign(1.0, vy) / m[1] : 0.0;  // VesselModel.sway_damping
+  double slope = -d22 * a22 * power(vy, a22 - 1.0) / m[1];                 // .sway_damping_slope
+  double numerator = sway - ay;
+  *omega = k * numerator * gain;
+  double vx_dot = *omega * vy + ax, vy_dot = -*omega * vx + ay;
+  double numerator_dot = slope * vy_dot - (-*omega * ax + jy);
+  *omega_dot = k * (numerator_dot * gain + numerator * gain_slope * vx_dot);
+  vbar[0] = vx, vbar[1] = vy, vdot[0] = vx_dot, vdot[1] = vy_dot;
+  return FM_OK;
+}
+
+// controller.FollowerController.step for follower f (vessel i); writes its record row
+static int follower(fm_loop* c, int f, const double* q, const double* v, const double* msgs, double tau[2],
+                    double z_out[3], double err_out[3], double* psi_out, unsigned char* low_out,
+                    double* detail) {
+  int i = c->order[f];
+  double heading = q[3 * i + 2];
+  const double* vi = v + 3 * i;
+  // reference.ReferenceGenerator.update
+  double error[2] = {0, 0}, vel[2] = {0, 0}, acc[2] = {0, 0}, jerk[2] = {0, 0};
+  for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {
+    int j = c->neighbour[l];
+    double w = c->weight[l];
+    const double* msg = msgs + 7 * (l - c->link_start[f]);
+    for (int k = 0; k < 2; k++) {
+      error[k] -= w * (q[3 * j + k] - q[3 * i + k] + c->offset[2 * l + k]);
+      vel[k] += w * msg[1 + k];
+      acc[k] += w * msg[3 + k];
+      jerk[k] += w * msg[5 + k];
+    }
+  }
+  if (!c->theta_set[f]) {  // ReferenceGenerator._initial_heading
+    double th = heading;
+    int chosen = c->initial_heading == 1;
+    if (c->initial_heading == 2) {
+      if (hypot(vel[0], vel[1]) > c->sigma) th = lift(atan2(vel[1], vel[0]), heading), chosen = 1;
+      else if (hypot(acc[0], acc[1]) > 1e-9) th = lift(atan2(acc[1], acc[0]), heading), chosen = 1;
+    }
+    if (!chosen) {  // broadcast.weighted_heading
+      double s = 0, co = 0;
+      for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {
+        const double* msg = msgs + 7 * (l - c->link_start[f]);
+        s += c->weight[l] * sin(msg[0]);
+        co += c->weight[l] * cos(msg[0]);
+      }
+      th = lift((s || co) ? atan2(s, co) : heading, heading);
+    }
+    c->theta_bar[f] = th, c->theta_set[f] = 1;
+  }
+  double th_bar = c->theta_bar[f], vbar[2], wb, vbd[2], wbd;
+  int active;
+  if (feasible_motion(c, i, th_bar, vel, acc, jerk, vbar, &wb, vbd, &wbd, &active)) return FM_SPEED_SINGULAR;
+  c->last[2 * f] = wb, c->last[2 * f + 1] = wbd;
+  // controller.error_terms
+  double vx = vi[0], vy = vi[1], w = vi[2];
+  double cs = cos(heading), sn = sin(heading);
+  double pdot[2] = {cs * vx - sn * vy, sn * vx + cs * vy};
+  double dv[2] = {pdot[0] - vel[0], pdot[1] - vel[1]};
+  double lam[2] = {c->lambda1, c->lambda2};
+  double e_theta = heading - th_bar;
+  double t0 = dv[0] + lam[0] * error[0], t1 = dv[1] + lam[1] * error[1];
+  double z[3] = {cs * t0 + sn * t1, -sn * t0 + cs * t1, w - wb + c->lambda3 * e_theta};
+  double g[2] = {cs * (lam[0] * dv[0]) + sn * (lam[1] * dv[1]), -sn * (lam[0] * dv[0]) + cs * (lam[1] * dv[1])};
+  double ce = cos(e_theta), se = sin(e_theta);
+  double a = vbd[0] - wb * vbar[1], b = vbd[1] + wb * vbar[0], fv[3];
+  body_acceleration(&c->nominal, i, vi, fv);
+  double psi = w * vx + se * a - ce * b + g[1] + fv[1];
+  double drift[2] = {w * vy + ce * a + se * b - g[0] - fv[0], wbd - c->lambda3 * (w - wb) - fv[2]};
+  // controller.FollowerController.yaw_feedback
+  double cross = psi * z[1], den = z[2] * z[2] + c->epsilon * c->epsilon, u2;
+  if (c->psi_ratio_bound) den += (psi / c->psi_ratio_bound) * (psi / c->psi_ratio_bound);
+  if (c->yaw_gain_bound) den += c->k2 * fabs(cross) / c->yaw_gain_bound;
+  if (den == 0.0) {
+    if (cross != 0.0) { *detail = cross; return FM_YAW_SINGULAR; }
+    u2 = 0.0;
+  } else {
+    u2 = -c->k3 * z[2] - c->k2 * cross * z[2] / den;
+  }
+  tau[0] = -c->k1 * z[0] + drift[0];
+  tau[1] = u2 + drift[1];
+  // ReferenceGenerator.advance
+  double h = c->period;
+  c->theta_bar[f] += h * wb + 0.5 * h * h * wbd;
+  for (int k = 0; k < 3; k++) z_out[k] = z[k];
+  err_out[0] = error[0], err_out[1] = error[1], err_out[2] = heading - th_bar;
+  *psi_out = psi;
+  *low_out = (unsigned char)active;
+  return FM_OK;
+}
+
+// network.NetworkController.step: tau (n, 2) from q (n, 3) and body v (n, 3)
+static int network_step(fm_loop* c, double t, const double* q, const double* v, double* tau, double* z,
+                        double* err, double* psi, unsigned char* low, double* detail) {
+  int n = c->n;
+  double now[7 * n], msgs[7 * n];
+  int has_now[n];
+  memset(has_now, 0, sizeof(int) * n);
+  int L = c->leader;
+  autopilot(c, t, q[3 * L + 2], v + 3 * L, tau + 2 * L);
+  broadcast(c, L, q[3 * L + 2], v + 3 * L, tau + 2 * L, now + 7 * L);
+  has_now[L] = 1;
+  for (int f = 0; f < c->nf; f++) {
+    int i = c->order[f];
+    for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {  // NetworkController._message
+      int j = c->neighbour[l];
+      double* msg = msgs + 7 * (l - c->link_start[f]);
+      if (has_now[j]) memcpy(msg, now + 7 * j, sizeof(double) * 7);
+      else if (c->has_previous[j]) memcpy(msg, c->previous + 7 * j, sizeof(double) * 7);
+      else {
+        double zero[2] = {0, 0};
+        broadcast(c, j, q[3 * j + 2], v + 3 * j, zero, msg);
+      }
+    }
+    int status = follower(c, f, q, v, msgs, tau + 2 * i, z + 3 * f, err + 3 * f, psi + f, low + f, detail);
+    if (status) return status;
+    broadcast(c, i, q[3 * i + 2], v + 3 * i, tau + 2 * i, now + 7 * i);
+    has_now[i] = 1;
+  }
+  for (int j = 0; j < n; j++)
+    if (has_now[j]) memcpy(c->previous + 7 * j, now + 7 * j, sizeof(double) * 7), c->has_previous[j] = 1;
+  return FM_OK;
+}
+
+// simulation.run's loop for control instants k0 .. k1 - 1 (k1 - 1 == last: record only).
+// Returns a status; *k_out is the instant it stopped at (see simulation.run for the rows kept).
+int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int last, int* k_out,
+           double* detail, void (*mj_step)(const mjModel*, mjData*)) {
+  int n = c->n, nf = c->nf;
+  for (int k = k0; k < k1; k++) {
+    *k_out = k;
+    double t = k * c->period;
+    double* q = r->poses + (long)k * n * 3;
+    double* v = r->velocities + (long)k * n * 3;
+    for (int i = 0; i < n; i++) {  // MujocoPlant.state
+      const int* qa = c->qadr + 3 * i;
+      const int* da = c->dadr + 3 * i;
+      for (int a = 0; a < 3; a++) q[3 * i + a] = d->qpos[qa[a]];
+      double cs = cos(q[3 * i + 2]), sn = sin(q[3 * i + 2]);
+      double qd0 = d->qvel[da[0]], qd1 = d->qvel[da[1]];
+      v[3 * i] = cs * qd0 + sn * qd1, v[3 * i + 1] = -sn * qd0 + cs * qd1, v[3 * i + 2] = d->qvel[da[2]];
+    }
+    double* tau = r->inputs + (long)k * n * 2;
+    memset(tau, 0, sizeof(double) * 2 * n);
+    int status = network_step(c, t, q, v, tau, r->z + (long)k * nf * 3, r->errors + (long)k * nf * 3,
+                              r->psi + (long)k * nf, r->low_speed + (long)k * nf, detail);
+    if (status) {  // like the Python loop: this instant's state is recorded, nothing computed from it
+      for (int j = 0; j < 2 * n; j++) tau[j] = NAN;
+      for (int j = 0; j < 3 * nf; j++) r->z[(long)k * nf * 3 + j] = r->errors[(long)k * nf * 3 + j] = NAN;
+      for (int j = 0; j < nf; j++) r->psi[(long)k * nf + j] = NAN, r->low_speed[(long)k * nf + j] = 0;
+      return status;
+    }
+    for (int f = 0; f < nf; f++)
+      for (int a = 0; a < 3; a++)
+        r->references[((long)k * nf + f) * 3 + a] = q[3 * c->order[f] + a] - r->errors[((long)k * nf + f) * 3 + a];
+    for (int j = 0; j < 2 * n; j++)
+      if (!isfinite(tau[j])) return FM_BAD_INPUT;
+    if (k == last) break;
+    for (int i = 0; i < n; i++)  // MujocoPlant.advance
+      for (int a = 0; a < 2; a++) d->ctrl[c->aadr[2 * i + a]] = c->gear[2 * i + a] * tau[2 * i + a];
+    if (c->wind) {
+      double tw = c->physics_steps * c->step;
+      for (int a = 0; a < 2; a++)
+        m->opt.wind[a] = c->wv0[a] + (c->wperiod ? c->wamp[a] * sin(2 * M_PI / c->wperiod * tw) : 0.0);
+    }
+    d->time = c->physics_steps * c->step;
+    for (int s = 0; s < c->substeps; s++) mj_step(m, d);
+    c->physics_steps += c->substeps;
+    for (int w = 0; w < mjNWARNING; w++)
+      if (d->warning[w].number) return FM_WARNING;
+    for (int j = 0; j < m->nq; j++)
+      if (!isfinite(d->qpos[j])) return FM_NONFINITE;
+    for (int j = 0; j < m->nv; j++)
+      if (!isfinite(d->qvel[j])) return FM_NONFINITE;
+  }
+  *k_out = k1;
+  return FM_OK;
+}

@@ -1,0 +1,160 @@
+"""The compiled loop (formation_mj/native/fleet.c) against the Python reference implementation.
+
+Every feature the C port covers runs on both engines and must give the same trajectory
+to round-off (the two sum in different orders and call different pow routines, so not
+bit for bit): leader schedule, reference generator with each initial-heading and
+low-speed option, the regularised and the literal yaw law, a topology with a cycle, model
+mismatch, actuator limits, every disturbance kind, a sheared and oscillating current,
+and the fluid plant with MuJoCo's wind. Divergences stop both at the same instant with
+the same message.
+"""
+
+import mujoco
+import numpy as np
+import pytest
+
+from formation_mj import metrics, native, simulation
+from formation_mj.plants.mujoco_plant import MujocoPlant, resolve_engine
+from helpers import paper_scene
+
+pytestmark = pytest.mark.skipif(resolve_engine("auto")[0] != "native", reason="no C compiler: native engine unavailable")
+
+FIELDS = ("poses", "velocities", "inputs", "z", "errors", "references", "psi")
+
+
+def _disturbed(d):
+    d["disturbances"] = [
+        {"vessel": "vessel1", "axis": "x", "kind": "constant", "bound": 0.05},
+        {"vessel": "vessel2", "axis": "y", "kind": "sinusoid", "bound": 0.05, "frequency_hz": 0.2, "phase_deg": 30.0},
+        {"vessel": "vessel1", "axis": "yaw", "kind": "random", "bound": 0.05, "frequency_hz": 1.0},
+        {"vessel": "vessel2", "axis": "x", "kind": "step", "bound": -0.05, "start_s": 1.0},
+        {"vessel": "vessel0", "axis": "yaw", "kind": "gust", "bound": 0.05, "start_s": 2.0, "duration_s": 1.5},
+    ]
+
+
+def _current(d):
+    d["current"] = {"velocity_m_s": [0.05, -0.03], "gradient_per_s": [0.0, 0.01, -0.01, 0.0],
+                    "amplitude_m_s": [0.02, 0.01], "period_s": 5.0}
+
+
+def _cycle(d):  # vessel1 also listens to vessel2, which is computed after it: last instant's message
+    d["links"][0]["weight"] = 0.7
+    d["links"].append({"follower": "vessel1", "neighbour": "vessel2", "weight": 0.3, "offset_m": [-2.0, 0.0]})
+
+
+def _mismatch_and_limits(d):
+    d["vessels"][2]["plant_scale"] = {"m11": 1.2, "d22": 0.8, "m33": 0.9}
+    d["vessel_types"]["nonlinear"].update(surge_force_limit_n=8.0, yaw_moment_limit_nm=2.0)
+
+
+CASES = {
+    "paper": lambda d: None,
+    "disturbances": _disturbed,
+    "current": _current,
+    "cycle-own-heading": lambda d: (_cycle(d), d["reference"].update(initial_heading="own")),
+    "neighbour-heading-epsilon": lambda d: (d["reference"].update(initial_heading="neighbours"),
+                                            d["controller"].update(epsilon=0.05, psi_ratio_bound=0.0)),
+    "mismatch-and-limits": _mismatch_and_limits,
+    "finer-substeps": lambda d: d["simulation"].update(physics_step_s=0.0025),
+}
+
+
+def _both(edit, plant="mujoco", duration=6.0):
+    def full(d):
+        d["simulation"]["duration_s"] = duration
+        edit(d)
+    scene = paper_scene(full)
+    return {engine: simulation.run(scene, plant, engine=engine) for engine in ("native", "python")}
+
+
+def _assert_same(runs, atol=1e-9):
+    a, b = runs["native"], runs["python"]
+    assert (a.engine, b.engine) == ("native", "python")
+    assert (a.diverged, a.reason) == (b.diverged, b.reason)
+    assert a.trajectory.time.shape == b.trajectory.time.shape
+    for field in FIELDS:
+        np.testing.assert_allclose(getattr(a.trajectory, field), getattr(b.trajectory, field), rtol=0, atol=atol,
+                                   err_msg=field)
+    np.testing.assert_array_equal(a.trajectory.low_speed, b.trajectory.low_speed)
+    np.testing.assert_array_equal(a.trajectory.saturated, b.trajectory.saturated)
+
+
+@pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
+def test_native_loop_matches_the_python_loop(case):
+    runs = _both(CASES[case])
+    _assert_same(runs)
+    assert np.ptp(runs["native"].trajectory.poses[:, 0, :2], axis=0).max() > 0.8  # the leader really moved
+
+
+def test_native_loop_matches_on_the_fluid_plant_with_wind_and_disturbances():
+    runs = _both(lambda d: (_disturbed(d), d.update(current={"velocity_m_s": [0.05, 0.0],
+                                                             "amplitude_m_s": [0.0, 0.03], "period_s": 4.0})),
+                 plant="mujoco-fluid", duration=4.0)
+    _assert_same(runs)
+
+
+def test_literal_low_speed_stops_both_engines_at_the_same_instant():
+    """The leader starts at rest: the literal reference divides by vx_bar = 0 at t = 0."""
+    runs = _both(lambda d: d["reference"].update(low_speed="literal", initial_heading="own"), duration=1.0)
+    _assert_same(runs)
+    assert runs["native"].diverged and "vx_bar is exactly zero" in runs["native"].reason
+
+
+def test_blow_up_stops_both_engines_with_the_same_message():
+    def edit(d):
+        d["simulation"].update(physics_step_s=0.05, control_period_s=0.05)
+        d["controller"].update(k1=400.0, lambda1=300.0, lambda2=300.0)
+    runs = _both(edit, duration=5.0)
+    assert runs["native"].diverged
+    assert runs["native"].reason == runs["python"].reason
+    assert runs["native"].trajectory.time.shape == runs["python"].trajectory.time.shape
+    assert metrics.summarize(runs["native"])["diverged"] is True
+
+
+def test_network_faults_keep_the_python_controller_with_native_forces():
+    scene = paper_scene(lambda d: (d["simulation"].update(duration_s=2.0), d.update(network={"delay_steps": 2})))
+    assert simulation.run(scene, "mujoco").engine == "native-forces"
+
+
+def test_native_run_restores_the_callbacks_when_interrupted():
+    """A progress callback that raises leaves MuJoCo's passive callback and timer as they were."""
+    timer = ctypes_timer()
+    scene = paper_scene(lambda d: d["simulation"].update(duration_s=5.0))
+
+    def interrupt(t, duration):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        simulation.run(scene, "mujoco", engine="native", progress=interrupt)
+    assert mujoco.get_mjcb_passive() is None
+    assert ctypes_timer() == timer is not None
+
+
+def test_python_and_native_forces_refuse_to_mix():
+    scene = paper_scene()
+    with MujocoPlant(scene, engine="native"):
+        with pytest.raises(RuntimeError, match="native passive forces are active"):
+            with MujocoPlant(scene, engine="python"):
+                pass
+    assert mujoco.get_mjcb_passive() is None
+
+
+def test_a_broken_compiler_is_reported_and_auto_falls_back(monkeypatch, tmp_path):
+    monkeypatch.setenv("CC", "false")
+    monkeypatch.setenv("FORMATION_MJ_CACHE", str(tmp_path))
+    native.load.cache_clear()
+    try:
+        with pytest.raises(native.NativeUnavailable, match="compiling fleet.c failed"):
+            native.load()
+        engine, why = resolve_engine("auto")
+        assert engine == "python" and "compiling fleet.c failed" in why
+        result = simulation.run(paper_scene(lambda d: d["simulation"].update(duration_s=0.5)), "mujoco")
+        assert result.engine == "python" and "compiling" in result.engine_note
+    finally:
+        native.load.cache_clear()
+
+
+def ctypes_timer():
+    import ctypes
+
+    return ctypes.c_void_p.in_dll(native.mujoco_library(), "mjcb_time").value
