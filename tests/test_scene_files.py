@@ -8,8 +8,6 @@ to ``tmp_path``. No simulation runs: a bad scene fails while loading.
 from __future__ import annotations
 
 import copy
-import json
-import math
 import re
 import tomllib
 from pathlib import Path
@@ -19,57 +17,12 @@ import pytest
 
 from formation_mj.cli import main
 from formation_mj.scene import SceneError, load_scene
+from formation_mj.toml_writer import dumps
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "scenes" / "paper_triangle.toml"
 TEXT = REFERENCE.read_text(encoding="utf-8")
 DATA = tomllib.loads(TEXT)
-
-
-# --- a minimal TOML writer (enough for scene files) -------------------------------------
-
-def _toml_key(key: str) -> str:
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)  # a JSON string is a valid TOML basic string
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(x) for x in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + "}"
-    raise TypeError(value)
-
-
-def dumps(data: dict, prefix: str = "") -> str:
-    """TOML text for ``data``: scalars first, then [tables], then [[arrays of tables]]."""
-    lines, tables, arrays = [], [], []
-    for key, value in data.items():
-        if isinstance(value, dict):
-            tables.append((key, value))
-        elif isinstance(value, list) and value and all(isinstance(x, dict) for x in value):
-            arrays.append((key, value))
-        else:
-            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
-    for key, value in tables:
-        name = prefix + _toml_key(key)
-        lines += [f"[{name}]", dumps(value, name + ".")]
-    for key, items in arrays:
-        name = prefix + _toml_key(key)
-        for item in items:
-            lines += [f"[[{name}]]", dumps(item, name + ".")]
-    return "\n".join(lines) + "\n"
 
 
 # --- edits ------------------------------------------------------------------------------
@@ -142,6 +95,11 @@ SINUSOID = {"vessel": "vessel1", "axis": "x", "kind": "sinusoid", "bound": 0.1, 
 
 # (id, edit, key, problem): the message must start with "FILE: KEY: " and contain problem.
 # key None: the file itself is at fault (no key to name).
+def _line_of(text: str) -> int:
+    """1-based line of the paper scene that holds ``text``."""
+    return next(n for n, line in enumerate(REFERENCE.read_text().splitlines(), 1) if text in line)
+
+
 CASES = [
     # unknown key, top level and nested
     ("unknown-top-level", set_("colour", "red"), "colour", "unknown key"),
@@ -271,7 +229,8 @@ CASES = [
     ("integer-beyond-float-range", text("duration_s = 100.0", "duration_s = 1" + "0" * 400), "simulation.duration_s",
      "must be finite"),
     # unreadable TOML
-    ("syntax-missing-value", text("k1 = 3.0", "k1 = "), None, "not valid TOML: Invalid value (at line 18"),
+    ("syntax-missing-value", text("k1 = 3.0", "k1 = "), None,
+     f"not valid TOML: Invalid value (at line {_line_of('k1 = 3.0')}"),
     ("syntax-unterminated-string", text('name = "paper_triangle"', 'name = "paper_triangle'), None,
      "not valid TOML"),
     ("syntax-duplicate-key", text("k1 = 3.0", "k1 = 3.0\nk1 = 4.0"), None, "not valid TOML: Cannot overwrite a value"),

@@ -1,0 +1,158 @@
+"""Scene generator: N vessels in a common formation over a common topology.
+
+Vessel types, gains and reference options come from the paper scene
+(``scenes/paper_triangle.toml``), so a generated fleet is the paper's controller on the
+paper's two hulls (alternating linear and nonlinear damping). Every vessel starts at the
+cruise speed of 0.3 m/s (a fleet under way: a follower whose neighbours start from rest
+sees reference yaw accelerations of order a_x a_y / sigma^2, README "Large fleets"); the
+leader runs north, turns 90 degrees right and runs east.
+
+Formations give each vessel a slot in the world frame, leader at the origin, ``spacing``
+apart: ``line`` (abreast), ``column`` (in file behind the leader), ``wedge`` (a V behind
+it) and ``grid`` (rows behind it). Topologies connect slot ``k`` to earlier slots only, so
+every follower is reachable from the leader: ``chain`` (slot k listens to k - 1), ``tree``
+(to its parent ``(k - 1) // branching``) and ``mesh`` (to its tree parent and slot k - 1,
+weights 1/2 each, so followers hear several neighbours and information takes several
+paths). Offsets are the slot differences, consistent around every cycle by construction.
+Initial poses are the slots displaced by a seeded random error.
+
+The yaw law defaults to the literal (23): with the paper scene's regularisation a third of
+the nonlinear-damping followers of a 100-vessel wedge stall with a constant sideways
+error (z3 = 0, Psi -> 0, z2 != 0: README "Large fleets"), while the literal law forms the
+formation, with brief tau2 spikes where z3 crosses zero.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import os
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from formation_mj.vessel import ParameterError
+
+__all__ = ["FleetSpec", "FORMATIONS", "TOPOLOGIES", "slots", "links", "fleet_scene"]
+
+FORMATIONS = ("line", "column", "wedge", "grid")
+TOPOLOGIES = ("chain", "tree", "mesh")
+YAW_LAWS = ("literal", "regularized")
+LITERAL = {"epsilon": 0.0, "psi_ratio_bound": 0.0, "yaw_gain_bound": 0.0}  # (23) as printed
+CRUISE_M_S = 0.3  # every vessel starts at the leader's cruise speed
+TEMPLATE = Path(__file__).resolve().parents[1] / "scenes" / "paper_triangle.toml"
+
+
+@dataclasses.dataclass(frozen=True)
+class FleetSpec:
+    """What to generate."""
+
+    vessels: int  # N, leader included (>= 2)
+    formation: str = "wedge"
+    topology: str = "tree"
+    spacing: float = 2.0  # slot spacing, m
+    branching: int = 2  # children per vessel in "tree" and "mesh"
+    duration: float = 60.0  # s
+    yaw_law: str = "literal"  # "literal" (23), or "regularized" as in the paper scene
+    initial_error: float = 0.3  # largest initial position error per axis, m
+    heading_error: float = 10.0  # largest initial heading error, degrees (all slots face north)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.vessels, int) and self.vessels >= 2):
+            raise ParameterError(f"vessels must be an integer >= 2, got {self.vessels!r}")
+        if self.formation not in FORMATIONS:
+            raise ParameterError(f"formation must be one of {', '.join(FORMATIONS)}, got {self.formation!r}")
+        if self.topology not in TOPOLOGIES:
+            raise ParameterError(f"topology must be one of {', '.join(TOPOLOGIES)}, got {self.topology!r}")
+        if self.yaw_law not in YAW_LAWS:
+            raise ParameterError(f"yaw_law must be one of {', '.join(YAW_LAWS)}, got {self.yaw_law!r}")
+        if not (isinstance(self.branching, int) and self.branching >= 1):
+            raise ParameterError(f"branching must be an integer >= 1, got {self.branching!r}")
+        for name in ("spacing", "duration"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ParameterError(f"{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("initial_error", "heading_error"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+
+
+def slots(spec: FleetSpec) -> np.ndarray:
+    """Slot positions (N, 2), m, world frame; slot 0 is the leader's at the origin."""
+    n, s = spec.vessels, spec.spacing
+    k = np.arange(n)
+    if spec.formation == "line":  # 0, +1, -1, +2, -2, ... abreast
+        side = np.where(k % 2 == 1, 1.0, -1.0) * ((k + 1) // 2)
+        return np.stack([side * s, np.zeros(n)], axis=1)
+    if spec.formation == "column":
+        return np.stack([np.zeros(n), -k * s], axis=1)
+    if spec.formation == "wedge":  # pairs behind and to either side
+        rank = (k + 1) // 2
+        side = np.where(k % 2 == 1, 1.0, -1.0)
+        return np.stack([side * rank * s, -rank * s], axis=1)
+    cols = math.ceil(math.sqrt(n))  # rows of cols behind the leader, who heads the first row's middle
+    row, col = divmod(k, cols)
+    col = (col + cols // 2) % cols  # slot 0 in the middle column
+    p = np.stack([col * s, -row * s], axis=1)
+    return p - p[0]
+
+
+def links(spec: FleetSpec) -> list[tuple[int, int, float]]:
+    """``(follower, neighbour, weight)`` by slot index."""
+    out = []
+    for k in range(1, spec.vessels):
+        parent = (k - 1) // spec.branching
+        if spec.topology == "chain":
+            out.append((k, k - 1, 1.0))
+        elif spec.topology == "tree" or parent == k - 1:
+            out.append((k, parent, 1.0))
+        else:
+            out += [(k, parent, 0.5), (k, k - 1, 0.5)]
+    return out
+
+
+def fleet_scene(spec: FleetSpec, out_dir: Path) -> dict:
+    """The scene as TOML data, with MJCF paths relative to ``out_dir`` (where it will be written)."""
+    with open(TEMPLATE, "rb") as f:
+        template = tomllib.load(f)
+    data: dict = {
+        "name": f"{spec.formation}_{spec.topology}_{spec.vessels}",
+        "description": (f"{spec.vessels} vessels in a {spec.formation} over a {spec.topology} topology "
+                        f"(formation-mj generate, seed {spec.seed})"),
+        "simulation": {**template["simulation"], "duration_s": spec.duration, "seed": spec.seed},
+        "controller": {**template["controller"], **(LITERAL if spec.yaw_law == "literal" else {})},
+        "reference": template["reference"],
+        "vessel_types": copy.deepcopy(template["vessel_types"]),
+    }
+    for vessel_type in data["vessel_types"].values():
+        mjcf = (TEMPLATE.parent / vessel_type["mjcf"]).resolve()
+        vessel_type["mjcf"] = Path(os.path.relpath(mjcf, out_dir.resolve())).as_posix()
+    types = list(data["vessel_types"])
+    rng = np.random.default_rng([spec.seed, spec.vessels])
+    p = slots(spec)
+    start = p + rng.uniform(-spec.initial_error, spec.initial_error, p.shape) * (np.arange(spec.vessels) > 0)[:, None]
+    headings = 90.0 + rng.uniform(-spec.heading_error, spec.heading_error, spec.vessels) * (np.arange(spec.vessels) > 0)
+    data["vessels"] = [
+        {"name": f"v{k}", "type": types[0] if k == 0 else types[k % len(types)],
+         "position_m": [round(float(x), 6) for x in start[k]], "heading_deg": round(float(headings[k]), 4),
+         "velocity": [CRUISE_M_S, 0.0, 0.0]}
+        for k in range(spec.vessels)
+    ]
+    straight = 0.4 * spec.duration
+    data["leader"] = {
+        "vessel": "v0", "transition_s": 4.0, "autopilot_gain_per_s": 2.0,
+        "segments": [
+            {"duration_s": straight, "surge_speed_m_s": CRUISE_M_S, "yaw_rate_deg_s": 0.0},
+            {"duration_s": 30.0, "surge_speed_m_s": CRUISE_M_S, "yaw_rate_deg_s": -3.0},  # 90 degrees right
+            {"duration_s": max(spec.duration - straight - 30.0, 4.0), "surge_speed_m_s": CRUISE_M_S,
+             "yaw_rate_deg_s": 0.0},
+        ],
+    }
+    data["links"] = [
+        {"follower": f"v{i}", "neighbour": f"v{j}", "weight": w,
+         "offset_m": [round(float(x), 9) for x in p[i] - p[j]]}
+        for i, j, w in links(spec)
+    ]
+    return data
