@@ -53,10 +53,20 @@ def _write_run(result: simulation.RunResult, out: Path) -> dict:
 
 
 def _report(summary: dict) -> str:
+    followers = summary["followers"]
+    if len(followers) <= plots.LEGEND_LIMIT:
+        per_follower = "; ".join(f"{n}: final error {_num(f['final_position_error_m'], '.2e', ' m')}"
+                                 for n, f in followers.items())
+    else:  # a large fleet: the worst follower and how many settled
+        finals = {n: f["final_position_error_m"] for n, f in followers.items() if f["final_position_error_m"] is not None}
+        worst = max(finals, key=finals.get) if finals else None
+        settled = sum(f["settle_time_s"] is not None for f in followers.values())
+        per_follower = (f"{settled}/{len(followers)} followers settled; largest final error "
+                        f"{_num(finals.get(worst), '.2e', ' m')} ({worst})")
     return (
         f"{summary['plant']}: formation settle time {_num(summary['formation_settle_time_s'], '.2f', ' s', 'never')}; "
-        + "; ".join(f"{n}: final error {_num(f['final_position_error_m'], '.2e', ' m')}" for n, f in summary["followers"].items())
-        + f"; real-time factor {_num(summary['real_time_factor'], '.1f')}"
+        + per_follower
+        + f"; real-time factor {_num(summary['real_time_factor'], '.1f')} ({summary.get('engine', 'python')} engine)"
     )
 
 

@@ -19,7 +19,6 @@ import dataclasses
 
 import mujoco
 import numpy as np
-from scipy.optimize import nnls
 
 from formation_mj.mjcf import compile_scene
 from formation_mj.scene import Scene
@@ -115,6 +114,8 @@ def calibrate(scene: Scene) -> FluidCalibration:
     scales = [np.sqrt(np.mean(target**2, axis=0)) for _, target, _ in blocks]
     a = np.concatenate([(cols / sc[None, :, None]).reshape(-1, cols.shape[-1]) for (_, _, cols), sc in zip(blocks, scales)])
     b = np.concatenate([(target / sc).ravel() for (_, target, _), sc in zip(blocks, scales)])
+    from scipy.optimize import nnls  # scipy loads only where a calibration runs
+
     x, _ = nnls(a, b)
     fits = {}
     for t, ((type_name, target, cols), sc) in enumerate(zip(blocks, scales)):

@@ -140,7 +140,7 @@ def fleet_scene(spec: FleetSpec, out_dir: Path) -> dict:
          "velocity": [CRUISE_M_S, 0.0, 0.0]}
         for k in range(spec.vessels)
     ]
-    straight = 0.4 * spec.duration
+    straight = max(0.4 * spec.duration, 4.0)  # a segment lasts at least transition_s
     data["leader"] = {
         "vessel": "v0", "transition_s": 4.0, "autopilot_gain_per_s": 2.0,
         "segments": [

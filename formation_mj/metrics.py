@@ -80,6 +80,7 @@ def summarize(result: RunResult) -> dict:
         "duration_s": sim.duration,
         "simulated_s": simulated,
         "wall_time_s": result.wall_time,
+        "setup_time_s": result.setup_time,
         "real_time_factor": simulated / result.wall_time if result.wall_time > 0 else None,
         "diverged": result.diverged,
         "divergence_reason": result.reason or None,

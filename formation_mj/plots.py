@@ -16,6 +16,7 @@ from formation_mj.topology import Topology  # noqa: E402
 
 __all__ = ["plot_paths", "plot_errors", "plot_overlay", "vessel_colours"]
 
+LEGEND_LIMIT = 12  # more vessels than this: no per-vessel legend, thinner lines, an envelope
 HULL = np.array([[0.5, 0.0], [0.2, 0.18], [-0.5, 0.18], [-0.5, -0.18], [0.2, -0.18]])  # unit-length outline
 
 
@@ -37,7 +38,8 @@ def _finish_map(fig, ax, path: Path, title: str) -> None:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, lw=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})
@@ -50,22 +52,31 @@ def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: i
     colours = vessel_colours(len(traj.names))
     xy = traj.poses[..., :2]
     span = max(np.ptp(xy[..., 0]), np.ptp(xy[..., 1]), 1.0)
-    length = 0.04 * span
+    start = xy[0]
+    gaps = np.linalg.norm(start[:, None] - start[None], axis=-1) + np.diag(np.full(len(start), np.inf))
+    length = min(0.04 * span, 0.6 * float(np.median(gaps.min(axis=1))))  # hulls never hide each other
+    many = len(traj.names) > LEGEND_LIMIT
     picks = np.unique(np.linspace(0, len(traj.time) - 1, snapshots).round().astype(int))
     index = {name: i for i, name in enumerate(traj.names)}
     for k in picks:
         for link in topology.links:
             a, b = xy[k, index[link.follower]], xy[k, index[link.neighbour]]
-            ax.plot([a[0], b[0]], [a[1], b[1]], color="0.55", lw=0.8, ls="--", zorder=1)
+            ax.plot([a[0], b[0]], [a[1], b[1]], color="0.55", lw=0.3 if many else 0.8, ls="--", zorder=1)
         for i in range(len(traj.names)):
             ax.add_patch(Polygon(_hull(traj.poses[k, i], length), closed=True, fc=colours[i], ec="k", lw=0.5, zorder=3))
-        top = xy[k, :, 1].max()
-        ax.annotate(f"t = {traj.time[k]:.0f} s", (xy[k, :, 0].mean(), top), textcoords="offset points",
-                    xytext=(0, 8), ha="center", fontsize=7, color="0.3")
+        if not many:
+            ax.annotate(f"t = {traj.time[k]:.0f} s", tuple(xy[k, index[topology.leader]]),
+                        textcoords="offset points", xytext=(0, 8), ha="center", fontsize=7, color="0.3")
     for i, name in enumerate(traj.names):
         role = "leader" if name == topology.leader else "follower"
-        ax.plot(xy[:, i, 0], xy[:, i, 1], color=colours[i], lw=1.3, label=f"{name} ({role})", zorder=2)
-    _finish_map(fig, ax, path, title or "Paths of the vessels in formation (hulls and links at equal intervals)")
+        label = f"{name} ({role})" if not many or name == topology.leader else None
+        ax.plot(xy[:, i, 0], xy[:, i, 1], color=colours[i], lw=0.6 if many else 1.3, label=label, zorder=2)
+    if many:
+        ax.plot([], [], color="0.4", lw=0.6, label=f"{len(traj.followers)} followers")
+    title = title or "Paths of the vessels in formation (hulls and links at equal intervals)"
+    if many:  # too crowded to label each snapshot
+        title += "\nhulls and links at t = " + ", ".join(f"{traj.time[k]:.0f}" for k in picks) + " s"
+    _finish_map(fig, ax, path, title)
 
 
 def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
@@ -73,9 +84,15 @@ def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), dpi=150, sharex=True)
     colours = vessel_colours(len(traj.names))
     labels = ["$x_i - \\bar{x}_i$ (m)", "$y_i - \\bar{y}_i$ (m)", "$\\theta_i - \\bar{\\theta}_i$ (rad)"]
+    many = len(traj.followers) > LEGEND_LIMIT
     for row, ax in enumerate(axes):
         for i, name in enumerate(traj.followers):
-            ax.plot(traj.time, traj.errors[:, i, row], color=colours[traj.names.index(name)], lw=1.2, label=name)
+            ax.plot(traj.time, traj.errors[:, i, row], color=colours[traj.names.index(name)],
+                    lw=0.5 if many else 1.2, alpha=0.5 if many else 1.0, label=None if many else name)
+        if many:  # the envelope: what a reader of a large fleet's figure needs
+            worst = np.nanmax(np.abs(traj.errors[:, :, row]), axis=1)
+            ax.plot(traj.time, worst, color="k", lw=1.0, label=f"max over {len(traj.followers)} followers")
+            ax.plot(traj.time, -worst, color="k", lw=1.0)
         ax.axhline(0.0, color="0.5", lw=0.5)
         ax.set_ylabel(labels[row])
         ax.grid(True, lw=0.3)

@@ -10,11 +10,13 @@ number of workers or on the executor.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import sys
 import time
 import traceback
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
@@ -86,12 +88,33 @@ def _progress(done: int, total: int, started: float, already: int) -> None:
         sys.stderr.flush()
 
 
+THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _one_thread_per_worker() -> Iterator[None]:
+    """Worker processes inherit single-threaded BLAS (a user's own setting is kept).
+
+    One run per core already fills the machine; BLAS thread pools in every worker only
+    compete for the same cores (numpy reads these variables when it is first imported).
+    """
+    saved = {name: os.environ.get(name) for name in THREAD_VARIABLES}
+    for name in THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+
+
 def _local(campaign: Campaign, pending: list[int], workers: int) -> Iterable[dict]:
     if workers == 1:
         for index in pending:
             yield execute(campaign, index)
         return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    with _one_thread_per_worker(), ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         futures = [pool.submit(execute, campaign, index) for index in pending]
         for future in as_completed(futures):
             yield future.result()
@@ -103,7 +126,8 @@ def _dask(campaign: Campaign, pending: list[int], workers: int, scheduler: str) 
     except ImportError:
         raise RuntimeError("--scheduler needs Dask: pip install 'formation-mj[dask]'") from None
     if scheduler == "local":
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        with _one_thread_per_worker():
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     else:
         cluster, client = None, Client(scheduler)

@@ -75,11 +75,12 @@ class RunResult:
     scene: Scene
     plant: str
     trajectory: Trajectory
-    wall_time: float  # s
+    wall_time: float  # s of the closed loop itself
     diverged: bool
     reason: str  # why the run stopped early, "" if it did not
     engine: str = "python"  # "native": loop in C; "native-forces": C forces, Python controller
     engine_note: str = ""  # why auto fell back to Python, "" if it did not
+    setup_time: float = 0.0  # s to build the plant (compile, calibrate) before wall_time starts
 
 
 def network_controller(scene: Scene) -> NetworkController:
@@ -155,8 +156,9 @@ def run(
     }
     diverged, reason, k = False, "", 0
     report_every = max(1, steps // 100)
-    start = clock.perf_counter()
+    setup = clock.perf_counter()
     with make_plant(scene, plant, engine or sim.engine) as engine_plant:
+        start = clock.perf_counter()
         native = getattr(engine_plant, "engine", "python") == "native" and scene.network.perfect
         note = getattr(engine_plant, "engine_note", "")
         if native:
@@ -164,6 +166,7 @@ def run(
         else:
             diverged, reason, k = _run_python(engine_plant, controller, rec, scene, report_every, progress)
     wall = clock.perf_counter() - start
+    setup = start - setup
     kept = k + 1 if not diverged else max(k, 1)
     rec = {key: value[:kept] for key, value in rec.items()}
     times = np.arange(kept) * sim.control_period
@@ -176,7 +179,7 @@ def run(
         **rec,
     )
     label = "native" if native else ("native-forces" if getattr(engine_plant, "engine", "") == "native" else "python")
-    return RunResult(scene, plant, trajectory, wall, diverged, reason, label, note)
+    return RunResult(scene, plant, trajectory, wall, diverged, reason, label, note, setup)
 
 
 def _run_python(engine, controller, rec, scene, report_every, progress) -> tuple[bool, str, int]:

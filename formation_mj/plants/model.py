@@ -11,7 +11,6 @@ control period with scipy's DOP853 to the scene's tolerances.
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from formation_mj.current import Current
 from formation_mj.disturbances import DisturbanceField
@@ -133,6 +132,8 @@ class ModelPlant:
             self._x, self._time = x, t
         else:
             shape = self._x.shape
+            from scipy.integrate import solve_ivp  # only the adaptive integrator needs scipy
+
             sol = solve_ivp(
                 lambda t, y: self._f(t, y.reshape(shape), tau).ravel(),
                 (self._time, self._time + duration),
