@@ -73,7 +73,7 @@ def test_same_scene_same_output_bit_for_bit(tmp_path):
         assert main(["run", str(PAPER_SCENE), "--out", str(out), "--quiet", "--set", "simulation.duration_s=8.0"]) == 0
     assert (outs[0] / "trajectory.npz").read_bytes() == (outs[1] / "trajectory.npz").read_bytes()
     a, b = (json.loads((o / "summary.json").read_text()) for o in outs)
-    for volatile in ("wall_time_s", "real_time_factor"):
+    for volatile in ("wall_time_s", "setup_time_s", "real_time_factor"):
         a.pop(volatile), b.pop(volatile)
     assert a == b
 
@@ -111,3 +111,14 @@ def test_diverging_run_is_reported_not_raised(tmp_path):
     result = simulation.run(scene, "model")
     assert result.diverged and "vx_bar is exactly zero" in result.reason
     assert metrics.summarize(result)["formation_settle_time_s"] is None
+
+
+def test_default_step_is_as_accurate_as_a_ten_times_finer_one():
+    """One RK4 step per control period (the paper scene's default, chosen for speed) gives the
+    settle time and final errors of a 1 ms step to well within 0.1 s and 1 mm."""
+    default = paper_scene()
+    finer = paper_scene(lambda d: d["simulation"].update(physics_step_s=default.simulation.physics_step / 10))
+    a, b = (metrics.summarize(simulation.run(scene, "mujoco")) for scene in (default, finer))
+    assert abs(a["formation_settle_time_s"] - b["formation_settle_time_s"]) <= 0.01
+    for name in a["followers"]:
+        assert abs(a["followers"][name]["final_position_error_m"] - b["followers"][name]["final_position_error_m"]) < 1e-6
