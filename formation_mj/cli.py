@@ -316,7 +316,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--vessels", type=int, required=True, help="N, the leader included (>= 2)")
     gen.add_argument("--formation", choices=("line", "column", "wedge", "grid"), default="wedge",
                      help="slots (default wedge)")
-    gen.add_argument("--topology", choices=("chain", "tree", "mesh"), default="tree", help="links (default tree)")
+    gen.add_argument("--topology", choices=("star", "chain", "tree", "mesh"), default="star",
+                     help="links (default star: every follower listens to the leader)")
     gen.add_argument("--spacing", type=float, default=2.0, help="slot spacing, m (default 2)")
     gen.add_argument("--branching", type=int, default=2, help="children per vessel in tree and mesh (default 2)")
     gen.add_argument("--duration", type=float, default=60.0, help="run length, s (default 60)")

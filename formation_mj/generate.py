@@ -10,16 +10,17 @@ leader runs north, turns 90 degrees right and runs east.
 Formations give each vessel a slot in the world frame, leader at the origin, ``spacing``
 apart: ``line`` (abreast), ``column`` (in file behind the leader), ``wedge`` (a V behind
 it) and ``grid`` (rows behind it). Topologies connect slot ``k`` to earlier slots only, so
-every follower is reachable from the leader: ``chain`` (slot k listens to k - 1), ``tree``
+every follower is reachable from the leader: ``star`` (every follower listens to the
+leader), ``chain`` (slot k listens to k - 1), ``tree``
 (to its parent ``(k - 1) // branching``) and ``mesh`` (to its tree parent and slot k - 1,
 weights 1/2 each, so followers hear several neighbours and information takes several
 paths). Offsets are the slot differences, consistent around every cycle by construction.
 Initial poses are the slots displaced by a seeded random error.
 
-The yaw law defaults to the literal (23): with the paper scene's regularisation a third of
-the nonlinear-damping followers of a 100-vessel wedge stall with a constant sideways
-error (z3 = 0, Psi -> 0, z2 != 0: README "Large fleets"), while the literal law forms the
-formation, with brief tau2 spikes where z3 crosses zero.
+The defaults are what forms a large fleet (README "Large fleets"): the literal (23), as
+the paper's regularisation leaves 30-45 % of a 100-vessel fleet stalled with a constant
+sideways error (z3 = 0, Psi -> 0, z2 != 0), and the star, as the literal law's tau2
+spikes where z3 crosses zero blow up some deep trees.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from formation_mj.vessel import ParameterError
 __all__ = ["FleetSpec", "FORMATIONS", "TOPOLOGIES", "slots", "links", "fleet_scene"]
 
 FORMATIONS = ("line", "column", "wedge", "grid")
-TOPOLOGIES = ("chain", "tree", "mesh")
+TOPOLOGIES = ("star", "chain", "tree", "mesh")
 YAW_LAWS = ("literal", "regularized")
 LITERAL = {"epsilon": 0.0, "psi_ratio_bound": 0.0, "yaw_gain_bound": 0.0}  # (23) as printed
 CRUISE_M_S = 0.3  # every vessel starts at the leader's cruise speed
@@ -51,11 +52,12 @@ class FleetSpec:
 
     vessels: int  # N, leader included (>= 2)
     formation: str = "wedge"
-    topology: str = "tree"
+    topology: str = "star"
     spacing: float = 2.0  # slot spacing, m
     branching: int = 2  # children per vessel in "tree" and "mesh"
     duration: float = 60.0  # s
     yaw_law: str = "literal"  # "literal" (23), or "regularized" as in the paper scene
+    types: tuple[str, ...] = ("linear", "nonlinear")  # the paper's hull types, cycled over the followers
     initial_error: float = 0.3  # largest initial position error per axis, m
     heading_error: float = 10.0  # largest initial heading error, degrees (all slots face north)
     seed: int = 0
@@ -67,6 +69,8 @@ class FleetSpec:
             raise ParameterError(f"formation must be one of {', '.join(FORMATIONS)}, got {self.formation!r}")
         if self.topology not in TOPOLOGIES:
             raise ParameterError(f"topology must be one of {', '.join(TOPOLOGIES)}, got {self.topology!r}")
+        if not self.types or any(t not in ("linear", "nonlinear") for t in self.types):
+            raise ParameterError(f"types must be a non-empty list of 'linear' and 'nonlinear', got {self.types!r}")
         if self.yaw_law not in YAW_LAWS:
             raise ParameterError(f"yaw_law must be one of {', '.join(YAW_LAWS)}, got {self.yaw_law!r}")
         if not (isinstance(self.branching, int) and self.branching >= 1):
@@ -85,7 +89,7 @@ def slots(spec: FleetSpec) -> np.ndarray:
     k = np.arange(n)
     if spec.formation == "line":  # 0, +1, -1, +2, -2, ... abreast
         side = np.where(k % 2 == 1, 1.0, -1.0) * ((k + 1) // 2)
-        return np.stack([side * s, np.zeros(n)], axis=1)
+        return np.stack([side * s, np.zeros(n)], axis=1) + 0.0  # no -0.0 in the scene file
     if spec.formation == "column":
         return np.stack([np.zeros(n), -k * s], axis=1)
     if spec.formation == "wedge":  # pairs behind and to either side
@@ -104,7 +108,9 @@ def links(spec: FleetSpec) -> list[tuple[int, int, float]]:
     out = []
     for k in range(1, spec.vessels):
         parent = (k - 1) // spec.branching
-        if spec.topology == "chain":
+        if spec.topology == "star":
+            out.append((k, 0, 1.0))
+        elif spec.topology == "chain":
             out.append((k, k - 1, 1.0))
         elif spec.topology == "tree" or parent == k - 1:
             out.append((k, parent, 1.0))
@@ -129,13 +135,13 @@ def fleet_scene(spec: FleetSpec, out_dir: Path) -> dict:
     for vessel_type in data["vessel_types"].values():
         mjcf = (TEMPLATE.parent / vessel_type["mjcf"]).resolve()
         vessel_type["mjcf"] = Path(os.path.relpath(mjcf, out_dir.resolve())).as_posix()
-    types = list(data["vessel_types"])
+    types = list(spec.types)
     rng = np.random.default_rng([spec.seed, spec.vessels])
     p = slots(spec)
     start = p + rng.uniform(-spec.initial_error, spec.initial_error, p.shape) * (np.arange(spec.vessels) > 0)[:, None]
     headings = 90.0 + rng.uniform(-spec.heading_error, spec.heading_error, spec.vessels) * (np.arange(spec.vessels) > 0)
     data["vessels"] = [
-        {"name": f"v{k}", "type": types[0] if k == 0 else types[k % len(types)],
+        {"name": f"v{k}", "type": "linear" if k == 0 else types[k % len(types)],  # the leader: vessel 0's type
          "position_m": [round(float(x), 6) for x in start[k]], "heading_deg": round(float(headings[k]), 4),
          "velocity": [CRUISE_M_S, 0.0, 0.0]}
         for k in range(spec.vessels)

@@ -37,7 +37,7 @@ def test_links_reach_every_follower_from_earlier_slots_with_weights_summing_to_o
         assert 0 <= neighbour < follower  # earlier slots only: reachable, no self-loops
         weights[follower] += weight
     assert all(math.isclose(w, 1.0) for w in weights.values())
-    expected = {"chain": 22, "tree": 22}.get(topology)
+    expected = {"star": 22, "chain": 22, "tree": 22}.get(topology)
     if expected is not None:
         assert len(edges) == expected
     else:  # mesh: every follower whose tree parent is not its predecessor hears two
@@ -91,10 +91,23 @@ def test_cli_writes_a_scene_that_loads_and_rejects_bad_options(tmp_path, capsys)
 
 
 @pytest.mark.skipif(resolve_engine("auto")[0] != "native", reason="a 100-vessel run needs the native engine")
-def test_a_100_vessel_wedge_forms_in_the_mujoco_plant(tmp_path):
-    scene = parse_scene(fleet_scene(FleetSpec(vessels=100, duration=80.0), tmp_path), str(tmp_path / "w.toml"))
+def test_the_shipped_100_vessel_wedge_forms_in_the_mujoco_plant():
+    """scenes/fleet_wedge_100.toml (generate --vessels 100 --duration 100 --seed 1): all 99
+    followers end within 0.05 m of their slots and stay there."""
+    scene = load_scene(ROOT / "scenes" / "fleet_wedge_100.toml")
+    assert len(scene.names) == 100
     result = simulation.run(scene, "mujoco")
     summary = metrics.summarize(result)
     assert not result.diverged and result.engine == "native"
-    assert summary["formation_settle_time_s"] is not None and summary["formation_settle_time_s"] < 80.0
+    assert summary["formation_settle_time_s"] is not None and summary["formation_settle_time_s"] < 90.0
     assert max(f["final_position_error_m"] for f in summary["followers"].values()) < 0.05
+
+
+def test_the_shipped_fleet_is_what_the_generator_writes(tmp_path):
+    out = tmp_path / "scenes" / "fleet_wedge_100.toml"
+    assert main(["generate", "--vessels", "100", "--duration", "100", "--seed", "1", "--out", str(out)]) == 0
+    fresh, shipped = (tomllib.loads(p.read_text()) for p in (out, ROOT / "scenes" / "fleet_wedge_100.toml"))
+    for data in (fresh, shipped):  # the hulls' paths are relative to where each file lives
+        for vessel_type in data["vessel_types"].values():
+            vessel_type.pop("mjcf")
+    assert fresh == shipped

@@ -100,9 +100,12 @@ def test_literal_low_speed_stops_both_engines_at_the_same_instant():
     assert runs["native"].diverged and "vx_bar is exactly zero" in runs["native"].reason
 
 
-def test_blow_up_stops_both_engines_with_the_same_message():
+@pytest.mark.parametrize("physics_step", [0.05, 0.0125])
+def test_blow_up_stops_both_engines_with_the_same_message(physics_step):
+    """Checked after every physics step, so the engines stop at the same step, inside a
+    control period too (stepping on from a bad state once crashed MuJoCo)."""
     def edit(d):
-        d["simulation"].update(physics_step_s=0.05, control_period_s=0.05)
+        d["simulation"].update(physics_step_s=physics_step, control_period_s=0.05)
         d["controller"].update(k1=400.0, lambda1=300.0, lambda2=300.0)
     runs = _both(edit, duration=5.0)
     assert runs["native"].diverged

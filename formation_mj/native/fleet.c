@@ -450,6 +450,17 @@ static int network_step(fm_loop* c, double t, const double* q, const double* v, 
   return FM_OK;
 }
 
+// MujocoPlant._problem: a MuJoCo warning, or a non-finite or huge (mju_isBad) state
+static int check_state(const mjModel* m, const mjData* d) {
+  for (int w = 0; w < mjNWARNING; w++)
+    if (d->warning[w].number) return FM_WARNING;
+  for (int j = 0; j < m->nq; j++)
+    if (!(fabs(d->qpos[j]) <= mjMAXVAL)) return FM_NONFINITE;
+  for (int j = 0; j < m->nv; j++)
+    if (!(fabs(d->qvel[j]) <= mjMAXVAL)) return FM_NONFINITE;
+  return FM_OK;
+}
+
 // simulation.run's loop for control instants k0 .. k1 - 1 (k1 - 1 == last: record only).
 // Returns a status; *k_out is the instant it stopped at (see simulation.run for the rows kept).
 int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int last, int* k_out,
@@ -492,14 +503,12 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
         m->opt.wind[a] = c->wv0[a] + (c->wperiod ? c->wamp[a] * sin(2 * M_PI / c->wperiod * tw) : 0.0);
     }
     d->time = c->physics_steps * c->step;
-    for (int s = 0; s < c->substeps; s++) mj_step(m, d);
-    c->physics_steps += c->substeps;
-    for (int w = 0; w < mjNWARNING; w++)
-      if (d->warning[w].number) return FM_WARNING;
-    for (int j = 0; j < m->nq; j++)
-      if (!isfinite(d->qpos[j])) return FM_NONFINITE;
-    for (int j = 0; j < m->nv; j++)
-      if (!isfinite(d->qvel[j])) return FM_NONFINITE;
+    for (int s = 0; s < c->substeps; s++) {
+      mj_step(m, d);
+      c->physics_steps++;
+      int status = check_state(m, d);  // at once: stepping on from a bad state can crash MuJoCo
+      if (status) return status;
+    }
   }
   *k_out = k1;
   return FM_OK;

@@ -147,19 +147,26 @@ class MujocoPlant:
         if self.fluid and not self.current.zero:  # MuJoCo's wind, held over the control period
             self.model.opt.wind[:2] = self.current(np.zeros((1, 2)), np.zeros((1, 2)), self.time)[0][0]
         self.data.time = self._steps * self.step
-        mujoco.mj_step(self.model, self.data, n)
-        self._steps += n
-        problem = self._problem()
-        if problem:
-            raise PlantDiverged(problem)
+        for _ in range(n):  # checked after every step: stepping on from a bad state can crash MuJoCo
+            mujoco.mj_step(self.model, self.data)
+            self._steps += 1
+            problem = self._problem()
+            if problem:
+                raise PlantDiverged(problem)
 
     def _problem(self) -> str:
-        """Why the state cannot be trusted after the last step ("" if it can)."""
+        """Why the state cannot be trusted after the last step ("" if it can).
+
+        A state is bad where MuJoCo warned, or where a coordinate is non-finite or beyond
+        MuJoCo's mjMAXVAL (1e10, what its own checks call bad). Stepping on from such a
+        state crashed MuJoCo 4.0.1 (a segfault in mj_fwdActuation, in a 100-vessel run
+        that had blown up), so the plants check after every physics step.
+        """
         warned = [name for index, name in _WARNINGS.items() if self.data.warning[index].number]
         if warned:
             return f"MuJoCo warning {', '.join(warned)} at t = {self.time:.3f} s"
-        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
-            return f"non-finite MuJoCo state at t = {self.time:.3f} s"
+        if not (np.all(np.abs(self.data.qpos) <= mujoco.mjMAXVAL) and np.all(np.abs(self.data.qvel) <= mujoco.mjMAXVAL)):
+            return f"non-finite or huge (> 1e10) MuJoCo state at t = {self.time:.3f} s"
         return ""
 
     def run_native(self, record: dict[str, np.ndarray], k0: int, k1: int, last: int) -> tuple[int, int, float, str]:
