@@ -93,7 +93,7 @@ def _video_options(args: argparse.Namespace):
 
     try:
         return VideoOptions(fps=args.fps, width=args.width, height=args.height, camera=args.camera,
-                            trail_s=args.trail_s, speed=args.speed)
+                            trail_s=args.trail_s, speed=args.speed, multisamples=args.multisamples)
     except ValueError as exc:
         raise SceneError(f"video options: {exc}") from None
 
@@ -270,6 +270,8 @@ def _video_arguments(parser: argparse.ArgumentParser) -> None:
                        help="follow the formation (default), overview of the whole run, or the model's top camera")
     group.add_argument("--trail-s", type=float, default=30.0, help="trail length in simulated s (0: whole path)")
     group.add_argument("--speed", type=float, default=1.0, help="simulated seconds per video second")
+    group.add_argument("--multisamples", type=int, default=2,
+                       help="anti-aliasing samples (default 2; 0 renders about 1.7x faster on llvmpipe, with jagged lines)")
 
 
 def _scene_command(sub, name: str, help: str, default_out: str | None) -> argparse.ArgumentParser:

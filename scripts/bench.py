@@ -181,7 +181,9 @@ def render_figures(quick: bool) -> dict:
 
     backend = select_backend()
     rate, bare, _ = render_rate(20.0, 150 if quick else 600)
-    return {"backend": backend, "render_fps_640x360": rate, "bare_mujoco_render_fps_640x360": bare}
+    no_aa, _, _ = render_rate(20.0, 150 if quick else 600, multisamples=0)
+    return {"backend": backend, "render_fps_640x360": rate, "bare_mujoco_render_fps_640x360": bare,
+            "render_fps_640x360_no_multisampling": no_aa}
 
 
 def main() -> None:
@@ -222,7 +224,8 @@ def main() -> None:
           f"worker, {c['runs_per_s_2_workers']:.1f} with 2: {c['two_over_one_worker']:.2f}x (target >= 1.8)")
     r = figures["rendering"] = render_figures(args.quick)
     print(f"rendering 640x360 ({r['backend']}): {r['render_fps_640x360']:.1f} frames/s (target >= 60); "
-          f"MuJoCo's Renderer alone {r['bare_mujoco_render_fps_640x360']:.1f}")
+          f"MuJoCo's Renderer alone {r['bare_mujoco_render_fps_640x360']:.1f}; without multisampling "
+          f"{r['render_fps_640x360_no_multisampling']:.1f}")
     figures["benchmark_wall_s"] = time.perf_counter() - started
     print(f"benchmark took {figures['benchmark_wall_s']:.0f} s")
     if args.json:

@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "paper_triangle.toml"
 
 
-def render_rate(duration: float, frames: int) -> float:
+def render_rate(duration: float, frames: int, multisamples: int = 2) -> tuple[float, float, str]:
     import mujoco
 
     from formation_mj import simulation
@@ -36,7 +36,7 @@ def render_rate(duration: float, frames: int) -> float:
 
     scene = load_scene(SCENE, (f"simulation.duration_s={duration}",))
     traj = simulation.run(scene, "model").trajectory
-    with FrameRenderer(scene, traj, VideoOptions()) as renderer:
+    with FrameRenderer(scene, traj, VideoOptions(multisamples=multisamples)) as renderer:
         for t in range(5):
             renderer.render(float(t))  # warm up
         start = time.perf_counter()
@@ -68,6 +68,7 @@ def main() -> None:
     backend = select_backend()
     duration = 20.0 if args.quick else 100.0
     rate, bare, version = render_rate(duration, 150 if args.quick else 600)
+    rate_no_aa, _, _ = render_rate(duration, 150 if args.quick else 600, multisamples=0)
     wall = end_to_end(duration)
     figures = {
         "backend": backend,
@@ -76,6 +77,7 @@ def main() -> None:
         "render_fps_640x360": rate,
         "bare_mujoco_render_fps_640x360": bare,
         "overlay_cost_ratio": bare / rate,
+        "render_fps_640x360_no_multisampling": rate_no_aa,
         "video_duration_s": duration,
         "video_fps": 30,
         "end_to_end_s": wall,
@@ -84,6 +86,7 @@ def main() -> None:
     print(f"backend {backend}, mujoco {version}")
     print(f"rendering 640x360 with overlays: {rate:.1f} frames/s (target >= 60); MuJoCo's Renderer alone "
           f"{bare:.1f} frames/s, so a full frame costs {bare / rate:.2f}x a bare one")
+    print(f"the same without multisampling (--multisamples 0, jagged lines): {rate_no_aa:.1f} frames/s")
     print(f"run --video of a {duration:g} s paper scene at 30 frames/s: {wall:.1f} s end to end "
           f"({wall / duration:.2f} s per simulated s; target for 100 s: <= 90 s)")
     if args.json:

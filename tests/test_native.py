@@ -161,3 +161,24 @@ def ctypes_timer():
     import ctypes
 
     return ctypes.c_void_p.in_dll(native.mujoco_library(), "mjcb_time").value
+
+
+def test_the_ctypes_mirrors_match_the_c_structs():
+    """load() checks sizes and last-field offsets; a mirror missing a field fails the check."""
+    import ctypes
+
+    from formation_mj.native import structs
+
+    lib = native.load()
+    structs.check_layout(lib)
+
+    class Short(ctypes.Structure):  # a mirror that lost its first field
+        _fields_ = structs.Record._fields_[1:]
+
+    original = structs.Record
+    structs.Record = Short
+    try:
+        with pytest.raises(native.NativeUnavailable, match="fm_record"):
+            structs.check_layout(lib)
+    finally:
+        structs.Record = original

@@ -71,7 +71,8 @@ def test_run_with_video_and_render_from_the_run_folder(gl_available, tmp_path):
     assert imageio_ffmpeg.count_frames_and_secs(str(out / "video.mp4"))[0] == 16
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scene_overrides"] == ["simulation.duration_s=3.0"]
-    assert main(["render", str(out), "--out", str(tmp_path / "again.mp4"), "--camera", "overview", *args]) == 0
+    assert main(["render", str(out), "--out", str(tmp_path / "again.mp4"), "--camera", "overview",
+                 "--multisamples", "0", *args]) == 0
     assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "again.mp4"))[0] == 16
 
 

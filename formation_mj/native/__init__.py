@@ -101,6 +101,11 @@ def load() -> ctypes.CDLL:
     lib.fm_set_fallback.argtypes = [ctypes.c_void_p]
     lib.fm_run.restype = ctypes.c_int
     lib.fm_run.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 3
+    lib.fm_layout.restype = ctypes.c_long
+    lib.fm_layout.argtypes = [ctypes.c_int]
+    from formation_mj.native.structs import check_layout
+
+    check_layout(lib)
     return lib
 
 

@@ -8,6 +8,7 @@
 // Built at first use against the installed MuJoCo's headers (formation_mj/native/__init__.py).
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include <mujoco/mjdata.h>
@@ -512,4 +513,18 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
   }
   *k_out = k1;
   return FM_OK;
+}
+
+// Struct sizes and the offset of each struct's last field, for native/structs.py to check
+// its ctypes mirrors against (a mismatch would corrupt memory silently).
+long fm_layout(int which) {
+  switch (which) {
+    case 0: return sizeof(fm_forces);
+    case 1: return offsetof(fm_forces, cperiod);
+    case 2: return sizeof(fm_loop);
+    case 3: return offsetof(fm_loop, physics_steps);
+    case 4: return sizeof(fm_record);
+    case 5: return offsetof(fm_record, low_speed);
+    default: return -1;
+  }
 }

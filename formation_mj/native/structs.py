@@ -16,7 +16,8 @@ from formation_mj.current import Current
 from formation_mj.disturbances import DisturbanceField
 from formation_mj.vessel import VesselModel, coefficients
 
-__all__ = ["Forces", "Loop", "Record", "Packed", "pack_forces", "pack_loop", "pack_record", "HEADINGS"]
+__all__ = ["Forces", "Loop", "Record", "Packed", "pack_forces", "pack_loop", "pack_record", "check_layout",
+           "HEADINGS"]
 
 HEADINGS = {"neighbours": 0, "own": 1, "motion": 2}  # ReferenceOptions.initial_heading
 
@@ -57,6 +58,18 @@ class Loop(ctypes.Structure):
 class Record(ctypes.Structure):
     _fields_ = [(name, c_void_p) for name in
                 ("poses", "velocities", "inputs", "z", "errors", "references", "psi", "low_speed")]
+
+
+def check_layout(lib) -> None:
+    """Compare these mirrors with fleet.c's structs (size and last field); raises NativeUnavailable."""
+    from formation_mj.native import NativeUnavailable
+
+    mirrors = (("fm_forces", Forces, "cperiod"), ("fm_loop", Loop, "physics_steps"), ("fm_record", Record, "low_speed"))
+    for k, (name, struct, last) in enumerate(mirrors):
+        ours = (ctypes.sizeof(struct), getattr(struct, last).offset)
+        theirs = (lib.fm_layout(2 * k), lib.fm_layout(2 * k + 1))
+        if ours != theirs:
+            raise NativeUnavailable(f"fleet.c's {name} (size, offset of {last}) is {theirs}, structs.py's mirror {ours}")
 
 
 @dataclasses.dataclass
