@@ -54,7 +54,7 @@ def _write_run(result: simulation.RunResult, out: Path) -> dict:
 
 def _report(summary: dict) -> str:
     followers = summary["followers"]
-    if len(followers) <= plots.LEGEND_LIMIT:
+    if len(followers) <= metrics.MANY_FOLLOWERS:
         per_follower = "; ".join(f"{n}: final error {_num(f['final_position_error_m'], '.2e', ' m')}"
                                  for n, f in followers.items())
     else:  # a large fleet: the worst follower and how many settled

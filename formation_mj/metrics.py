@@ -8,6 +8,8 @@ import numpy as np
 
 from formation_mj.simulation import RunResult
 
+MANY_FOLLOWERS = 12  # beyond this many followers, figures, videos and reports summarise instead of listing each
+
 __all__ = ["settle_time", "summarize"]
 
 

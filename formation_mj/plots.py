@@ -11,12 +11,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
+from formation_mj.metrics import MANY_FOLLOWERS  # noqa: E402
 from formation_mj.simulation import Trajectory  # noqa: E402
 from formation_mj.topology import Topology  # noqa: E402
 
 __all__ = ["plot_paths", "plot_errors", "plot_overlay", "vessel_colours"]
 
-LEGEND_LIMIT = 12  # more vessels than this: no per-vessel legend, thinner lines, an envelope
 HULL = np.array([[0.5, 0.0], [0.2, 0.18], [-0.5, 0.18], [-0.5, -0.18], [0.2, -0.18]])  # unit-length outline
 
 
@@ -55,7 +55,7 @@ def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: i
     start = xy[0]
     gaps = np.linalg.norm(start[:, None] - start[None], axis=-1) + np.diag(np.full(len(start), np.inf))
     length = min(0.04 * span, 0.6 * float(np.median(gaps.min(axis=1))))  # hulls never hide each other
-    many = len(traj.names) > LEGEND_LIMIT
+    many = len(traj.followers) > MANY_FOLLOWERS  # no per-vessel legend, thinner lines
     picks = np.unique(np.linspace(0, len(traj.time) - 1, snapshots).round().astype(int))
     index = {name: i for i, name in enumerate(traj.names)}
     for k in picks:
@@ -84,7 +84,7 @@ def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), dpi=150, sharex=True)
     colours = vessel_colours(len(traj.names))
     labels = ["$x_i - \\bar{x}_i$ (m)", "$y_i - \\bar{y}_i$ (m)", "$\\theta_i - \\bar{\\theta}_i$ (rad)"]
-    many = len(traj.followers) > LEGEND_LIMIT
+    many = len(traj.followers) > MANY_FOLLOWERS  # thinner lines and an envelope
     for row, ax in enumerate(axes):
         for i, name in enumerate(traj.followers):
             ax.plot(traj.time, traj.errors[:, i, row], color=colours[traj.names.index(name)],

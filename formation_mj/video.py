@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from formation_mj.metrics import MANY_FOLLOWERS
 from formation_mj.mjcf import CompiledScene, compile_scene, vessel_rgba
 from formation_mj.scene import Scene
 from formation_mj.simulation import Trajectory
@@ -93,6 +94,13 @@ class FrameRenderer:
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, options.width)
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, options.height)
         self.model.vis.quality.offsamples = options.multisamples
+        # MuJoCo's clipping planes and its drawing of the infinite water plane scale with the
+        # model's extent, computed at compile time with every vessel at the origin (0.5 m), and
+        # fixed when the GL context is made: a 200 m fleet would be clipped and float over a
+        # 60 m square of water. Give both the run's area before the Renderer exists.
+        xy = trajectory.poses[..., :2].reshape(-1, 2)
+        reach = 0.5 * float(np.ptp(xy, axis=0).max()) + 1.0 if len(xy) else 1.0
+        self.model.stat.extent = max(float(self.model.stat.extent), reach)
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, options.height, options.width)
         for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX", "mjRND_HAZE"):  # nothing to see top-down
@@ -211,11 +219,18 @@ class FrameRenderer:
         return mask
 
     def _caption(self, frame: np.ndarray, t: float, k: int) -> np.ndarray:
-        """Time and each follower's formation error on a dark panel at the top left."""
-        rows = [(f"t = {t:6.2f} s", np.array([255.0, 255.0, 255.0]))]
-        for f, i in enumerate(self._followers):
-            rows.append((f"{self.traj.names[i]}: |p - p_bar| = {self.traj.formation_error[k, f]:.3f} m",
-                         255.0 * self._rgba[i, :3]))
+        """Time and each follower's formation error (a large fleet's worst and median) on a dark panel."""
+        white = np.array([255.0, 255.0, 255.0])
+        rows = [(f"t = {t:6.2f} s", white)]
+        errors = self.traj.formation_error[k]
+        if len(self._followers) > MANY_FOLLOWERS:  # a large fleet: the worst follower and the median
+            worst = int(np.nanargmax(errors)) if np.isfinite(errors).any() else 0
+            i = self._followers[worst]
+            rows.append((f"largest |p - p_bar| = {errors[worst]:.3f} m ({self.traj.names[i]})", 255.0 * self._rgba[i, :3]))
+            rows.append((f"median over {len(errors)} followers = {np.nanmedian(errors):.3f} m", white))
+        else:
+            for f, i in enumerate(self._followers):
+                rows.append((f"{self.traj.names[i]}: |p - p_bar| = {errors[f]:.3f} m", 255.0 * self._rgba[i, :3]))
         masks = [self._text(text) for text, _ in rows]
         line = max(m.shape[0] for m in masks) + 4
         height = min(frame.shape[0], 8 + line * len(rows))

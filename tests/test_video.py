@@ -112,3 +112,26 @@ def test_bad_video_options_are_a_clear_error(tmp_path, capsys):
                  "--set", "simulation.duration_s=0.5"]) == 0
     assert main(["render", str(out), "--fps", "0"]) == 2
     assert "fps must be positive" in capsys.readouterr().err
+
+
+def test_a_wide_fleet_is_drawn_over_water_with_a_summary_caption(gl_available, tmp_path):
+    """A 60 m fleet: nothing clipped (MuJoCo's planes scale with the compile-time extent),
+    water in every corner, and the caption summarises instead of listing 24 followers."""
+    from formation_mj.generate import FleetSpec, fleet_scene
+    from formation_mj.scene import parse_scene
+    from formation_mj.video import FrameRenderer, VideoOptions
+
+    scene = parse_scene(fleet_scene(FleetSpec(vessels=25, formation="line", spacing=2.5, duration=1.0), tmp_path),
+                        str(tmp_path / "line.toml"))
+    traj = simulation.run(scene, "mujoco").trajectory
+    with FrameRenderer(scene, traj, VideoOptions(width=640, height=360, camera="overview")) as frames:
+        image = frames.render(0.0)
+        water = image[-20:, -20:].reshape(-1, 3).mean(axis=0)
+        assert water[2] > 100 and water[2] > water[0] + 40  # blue water in the bottom-right corner
+        for corner in (image[-10:, :10], image[:10, -10:]):
+            assert np.abs(corner.reshape(-1, 3).mean(axis=0) - water).max() < 30
+        col, row = frames.project(np.c_[traj.poses[0, :1, :2], [0.03]])[0]
+        assert 0 <= col < 640 and 0 <= row < 360  # the leader is in view
+        caption = image[:80, :300]
+        assert caption.mean() < water.mean()  # the dark panel, three lines high at most
+        assert image[100:110, :300].reshape(-1, 3).mean(axis=0)[2] > 100  # water below it, not a 25-line panel
