@@ -182,3 +182,16 @@ def test_the_ctypes_mirrors_match_the_c_structs():
             structs.check_layout(lib)
     finally:
         structs.Record = original
+
+
+def test_an_unwritable_cache_is_reported_and_auto_falls_back(monkeypatch, tmp_path):
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("")
+    monkeypatch.setenv("FORMATION_MJ_CACHE", str(blocker / "cache"))
+    native.load.cache_clear()
+    try:
+        with pytest.raises(native.NativeUnavailable, match="cannot write the build cache"):
+            native.load()
+        assert resolve_engine("auto")[0] == "python"
+    finally:
+        native.load.cache_clear()

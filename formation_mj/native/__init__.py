@@ -64,8 +64,12 @@ def _build(target: Path) -> None:
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not compiler:
         raise NativeUnavailable("no C compiler found (set CC, or install gcc)")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        scratch = tempfile.TemporaryDirectory(dir=target.parent)
+    except OSError as exc:
+        raise NativeUnavailable(f"cannot write the build cache {target.parent}: {exc.strerror}") from None
+    with scratch as tmp:
         out = Path(tmp) / target.name
         cmd = [compiler, *FLAGS, f"-I{_include_dir()}", str(SOURCE), "-o", str(out), "-lm"]
         try:
@@ -75,7 +79,10 @@ def _build(target: Path) -> None:
         if done.returncode != 0:
             first = (done.stderr.strip().splitlines() or ["(no output)"])[0]
             raise NativeUnavailable(f"compiling {SOURCE.name} failed: {first}")
-        os.replace(out, target)  # atomic: parallel workers may build at once
+        try:
+            os.replace(out, target)  # atomic: parallel workers may build at once
+        except OSError as exc:
+            raise NativeUnavailable(f"cannot write {target}: {exc.strerror}") from None
 
 
 @functools.cache
@@ -84,7 +91,10 @@ def load() -> ctypes.CDLL:
     if os.environ.get("FORMATION_MJ_NATIVE", "1") == "0":
         raise NativeUnavailable("disabled by FORMATION_MJ_NATIVE=0")
     key = hashlib.sha256()
-    key.update(SOURCE.read_bytes())
+    try:
+        key.update(SOURCE.read_bytes())
+    except OSError as exc:
+        raise NativeUnavailable(f"cannot read {SOURCE}: {exc.strerror}") from None
     key.update(" ".join(FLAGS).encode())
     key.update(mujoco.__version__.encode())
     key.update(str(_include_dir()).encode())
