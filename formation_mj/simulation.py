@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
 import time as clock
 from collections.abc import Callable
 
@@ -19,6 +20,17 @@ from formation_mj.scene import Scene
 __all__ = ["Trajectory", "RunResult", "network_controller", "make_plant", "run", "PLANTS"]
 
 PLANTS = ("mujoco", "mujoco-fluid", "model")
+
+
+class NativeStatus(enum.IntEnum):
+    """What fleet.c's fm_run returns (its FM_* enum)."""
+
+    OK = 0
+    WARNING = 1  # MuJoCo raised a warning
+    NONFINITE = 2  # non-finite or huge MuJoCo state
+    BAD_INPUT = 3  # non-finite control input
+    YAW_SINGULAR = 4  # literal (23) with z3 == 0
+    SPEED_SINGULAR = 5  # literal (12) with vx_bar == 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,7 +166,6 @@ def run(
         "psi": np.full((steps + 1, f), np.nan),
         "low_speed": np.zeros((steps + 1, f), dtype=bool),
     }
-    diverged, reason, k = False, "", 0
     report_every = max(1, steps // 100)
     setup = clock.perf_counter()
     with make_plant(scene, plant, engine or sim.engine) as engine_plant:
@@ -186,7 +197,7 @@ def _run_python(engine, controller, rec, scene, report_every, progress) -> tuple
     """The loop in Python; returns ``(diverged, reason, k)`` with rows ``0 .. kept - 1`` valid."""
     sim, followers = scene.simulation, scene.topology.order
     steps = sim.control_steps
-    diverged, reason, k = False, "", 0
+    k = 0
     for k in range(steps + 1):
         t = k * sim.control_period
         q, v = engine.state()
@@ -211,7 +222,7 @@ def _run_python(engine, controller, rec, scene, report_every, progress) -> tuple
             return True, str(exc), k + 1
         if progress is not None and k % report_every == 0:
             progress(t, sim.duration)
-    return diverged, reason, k
+    return False, "", k
 
 
 def _run_native(engine, rec, steps, sim, report_every, progress) -> tuple[bool, str, int]:
@@ -220,13 +231,13 @@ def _run_native(engine, rec, steps, sim, report_every, progress) -> tuple[bool, 
         k1 = min(k0 + report_every, steps + 1)
         status, k, cross, problem = engine.run_native(rec, k0, k1, steps)
         t = k * sim.control_period
-        if status in (1, 2):  # MuJoCo warning, non-finite state: rows 0 .. k are valid
+        if status in (NativeStatus.WARNING, NativeStatus.NONFINITE):  # rows 0 .. k are valid
             return True, problem, k + 1
-        if status == 3:
+        if status == NativeStatus.BAD_INPUT:
             return True, f"t = {t:.3f} s: non-finite control input", k
-        if status == 4:
+        if status == NativeStatus.YAW_SINGULAR:
             return True, f"t = {t:.3f} s: {singularity_message(cross)}", k
-        if status == 5:
+        if status == NativeStatus.SPEED_SINGULAR:
             return True, f"t = {t:.3f} s: {SPEED_SINGULARITY}", k
         if progress is not None and k1 <= steps:
             progress((k1 - 1) * sim.control_period, sim.duration)

@@ -195,5 +195,5 @@ class MujocoPlant:
                 ctypes.byref(k), ctypes.byref(detail), self._mj_step,
             )
         self._steps = self._loop.struct.physics_steps
-        problem = self._problem() if status in (1, 2) else ""
+        problem = self._problem() if status else ""
         return status, k.value, detail.value, problem
