@@ -271,7 +271,7 @@ def _video_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--trail-s", type=float, default=30.0, help="trail length in simulated s (0: whole path)")
     group.add_argument("--speed", type=float, default=1.0, help="simulated seconds per video second")
     group.add_argument("--multisamples", type=int, default=2,
-                       help="anti-aliasing samples (default 2; 0 renders about 1.7x faster on llvmpipe, with jagged lines)")
+                       help="anti-aliasing samples (default 2; 0 renders about 1.4x faster on llvmpipe, with jagged lines)")
 
 
 def _scene_command(sub, name: str, help: str, default_out: str | None) -> argparse.ArgumentParser:

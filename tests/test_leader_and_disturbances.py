@@ -29,6 +29,27 @@ def test_turn_segment_turns_exactly_its_angle_and_targets_are_smooth():
     np.testing.assert_allclose(np.gradient(values[:, 2], h), values[:, 3], atol=2e-4)
 
 
+def test_schedule_ramps_from_the_leaders_initial_motion():
+    """A leader under way at 0.2 m/s turning at 0.05 rad/s: targets start there, blend to the
+    first segment, and ``turned`` is still the integral of the yaw-rate target."""
+    schedule = LeaderSchedule((Segment(20.0, 0.3, -0.1), Segment(20.0, 0.3, 0.0)), transition=4.0,
+                              start_speed=0.2, start_yaw_rate=0.05)
+    assert schedule.targets(0.0) == (0.2, 0.0, 0.05, 0.0, 0.0)
+    u, du, r, dr, _ = schedule.targets(10.0)
+    assert (u, du, r, dr) == pytest.approx((0.3, 0.0, -0.1, 0.0), abs=1e-15)
+    for t in (1.0, 3.0, 10.0, 25.0, 40.0):
+        expected = quad(lambda s: schedule.targets(s)[2], 0, t, points=[4.0, 20.0], limit=200)[0]
+        assert schedule.targets(t)[4] == pytest.approx(expected, abs=1e-9)
+
+
+def test_a_scene_leader_velocity_sets_where_the_schedule_starts():
+    def under_way(d):
+        d["vessels"][0]["velocity"] = [0.25, 0.0, 0.01]
+    schedule = paper_scene(under_way).leader.schedule
+    assert (schedule.start_speed, schedule.start_yaw_rate) == (0.25, 0.01)
+    assert schedule.targets(0.0)[0] == 0.25
+
+
 def test_segments_shorter_than_the_transition_are_rejected():
     with pytest.raises(ParameterError, match="segment 1: duration_s"):
         LeaderSchedule((Segment(10, 0.3, 0), Segment(1, 0.3, 0.1)), transition=4.0)

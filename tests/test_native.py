@@ -15,6 +15,7 @@ import pytest
 
 from formation_mj import metrics, native, simulation
 from formation_mj.plants.mujoco_plant import MujocoPlant, resolve_engine
+from formation_mj.scene import SceneError
 from helpers import paper_scene
 
 pytestmark = pytest.mark.skipif(resolve_engine("auto")[0] != "native", reason="no C compiler: native engine unavailable")
@@ -56,6 +57,7 @@ CASES = {
                                             d["controller"].update(epsilon=0.05, psi_ratio_bound=0.0)),
     "mismatch-and-limits": _mismatch_and_limits,
     "finer-substeps": lambda d: d["simulation"].update(physics_step_s=0.0025),
+    "leader-under-way": lambda d: d["vessels"][0].update(velocity=[0.2, 0.0, 0.02]),
 }
 
 
@@ -193,5 +195,16 @@ def test_an_unwritable_cache_is_reported_and_auto_falls_back(monkeypatch, tmp_pa
         with pytest.raises(native.NativeUnavailable, match="cannot write the build cache"):
             native.load()
         assert resolve_engine("auto")[0] == "python"
+    finally:
+        native.load.cache_clear()
+
+
+def test_a_scene_that_demands_the_native_engine_where_it_cannot_build_is_a_scene_error(monkeypatch):
+    monkeypatch.setenv("FORMATION_MJ_NATIVE", "0")
+    native.load.cache_clear()
+    try:
+        scene = paper_scene(lambda d: d["simulation"].update(duration_s=0.5, engine="native"))
+        with pytest.raises(SceneError, match=r"simulation.engine: native engine unavailable: disabled"):
+            simulation.run(scene, "mujoco")
     finally:
         native.load.cache_clear()

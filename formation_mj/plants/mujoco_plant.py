@@ -71,7 +71,10 @@ class MujocoPlant:
     ):
         self.name = "mujoco-fluid" if fluid else "mujoco"
         self.scene = scene
-        self.engine, self.engine_note = resolve_engine(engine)
+        try:
+            self.engine, self.engine_note = resolve_engine(engine)
+        except RuntimeError as exc:  # "native" asked for (scene or caller) and unavailable here
+            raise SceneError(f"{scene.path}: simulation.engine: native engine unavailable: {exc}") from None
         self.fluid = fluid
         self.calibration = calibrate(scene) if fluid else None
         self.compiled = compiled or compile_scene(scene, fluid=self.calibration)
@@ -186,8 +189,8 @@ class MujocoPlant:
             self._loop = pack_loop(self.scene, self.compiled, self.fluid)
             self._loop.struct.physics_steps = self._steps
             self._mj_step = ctypes.cast(native.mujoco_library().mj_step, ctypes.c_void_p)
-        if getattr(self, "_record", None) is None or self._record.arrays[0] is not record["poses"]:
-            self._record = pack_record(record)
+        if getattr(self, "_record_source", None) is not record:
+            self._record, self._record_source = pack_record(record), record
         k, detail = ctypes.c_int(k0), ctypes.c_double(0.0)
         with native.timers_off():
             status = native.load().fm_run(
