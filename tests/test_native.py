@@ -57,7 +57,10 @@ CASES = {
                                             d["controller"].update(epsilon=0.05, psi_ratio_bound=0.0)),
     "mismatch-and-limits": _mismatch_and_limits,
     "finer-substeps": lambda d: d["simulation"].update(physics_step_s=0.0025),
-    "leader-under-way": lambda d: d["vessels"][0].update(velocity=[0.2, 0.0, 0.02]),
+    # 4 s: at 5.3 s vessel 1 passes Psi ~ 5e-7 with z3 ~ 7e-5, where the regularised (23) turns a
+    # 1e-16 difference in Psi into 5e-5 in tau2 (both engines, any order of summation)
+    "leader-under-way": lambda d: (d["vessels"][0].update(velocity=[0.2, 0.0, 0.02]),
+                                   d["simulation"].update(duration_s=4.0)),
 }
 
 
