@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from formation_mj import metrics, output, plots, simulation
+from formation_mj.controller import YAW_LAWS
 from formation_mj.scene import SceneError, load_scene
 
 __all__ = ["main"]
@@ -327,8 +328,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--duration", type=float, default=60.0, help="run length, s (default 60)")
     gen.add_argument("--initial-error", type=float, default=0.3, help="largest initial position error per axis, m")
     gen.add_argument("--heading-error", type=float, default=10.0, help="largest initial heading error, degrees")
-    gen.add_argument("--yaw-law", choices=("literal", "regularized"), default="literal",
-                     help="(23) as printed (default), or regularised as in the paper scene")
+    gen.add_argument("--yaw-law", choices=YAW_LAWS, default="backstepping",
+                     help="yaw law (default backstepping; README, \"The yaw law\")")
     gen.add_argument("--seed", type=int, default=0, help="seeds the initial errors (default 0)")
     gen.add_argument("--out", required=True, help="scene file to write (TOML)")
     gen.set_defaults(func=_cmd_generate)

@@ -8,25 +8,39 @@ for a general diagonal Lambda (``J Lambda != Lambda J`` when lambda1 != lambda2)
 ``lambda1 [...]`` and ``lambda2 [...]`` brackets in (18) and (21). (21) is used with the
 derivatives ``vx_bar_dot``, ``vy_bar_dot`` (its typo, MATH-NOTES).
 
-(23) divides by z3. The implemented term is
+Yaw laws (``Gains.yaw_law``; README, "The yaw law"):
+
+``"literal"``: (23) as printed, ``u2 = -k3 z3 - k2 z2 Psi / z3``. It divides by z3 and
+raises ``ControllerSingularity`` instead of producing inf/NaN when z3 == 0.
+
+``"bounded"``: the first version's regularisation of (23),
 
     u2 = -k3 z3 - k2 z2 * Psi z3 / (z3^2 + epsilon^2 + (Psi / M)^2 + k2 |Psi z2| / G)
 
 with ``epsilon = Gains.epsilon`` (rad/s), ``M = Gains.psi_ratio_bound`` (m/(rad s)) and
-``G = Gains.yaw_gain_bound`` (1/s); 0 switches a term off, and all three 0 is the
-literal law, which raises ``ControllerSingularity`` instead of producing inf/NaN when
-z3 == 0.
+``G = Gains.yaw_gain_bound`` (1/s); 0 switches a term off (all three 0: the literal law).
+Every bounded form of the division stalls on ``{z3 = 0, Psi = 0, z2 != 0}``.
 
-* ``epsilon`` bounds the term by ``k2 |Psi z2| / (2 epsilon)`` but switches the z2-z3
-  coupling off once ``|z3| << epsilon``, which leaves a steady position error.
-* ``M`` bounds the *ratio* Psi/z3 by M/2: where ``|Psi/z3| << M`` (the regime of
-  Lemma 2, at any scale of z3) it is the literal law, and where z3 crosses zero with
-  Psi != 0 it goes continuously through zero instead of jumping.
-* ``G`` bounds the local gain ``|d u2 / d z3|`` of the term at z3 = 0 by G. Near
-  ``Psi -> 0`` with ``z2 != 0`` that gain (``k2 M^2 z2 / Psi``) is unbounded; sampled
-  with a zero-order hold of period h it makes the loop unstable once it exceeds ~2/h,
-  and round-off is then amplified by orders of magnitude. Every term of the denominator
-  is quadratic in (z2, z3, Psi), so none of them sets an absolute scale.
+``"backstepping"`` (the default): Psi is affine in z3, ``Psi = Psi0 + b z3`` with
+``b = (1 - eta) vx`` (f_y^C = -eta vx omega, Assumption 1), so z3 is a virtual input of
+the z2 equation of (20). Its target
+
+    alpha = -A tanh(b (Psi0 + c z2) / ((b^2 + beta^2) A))
+
+(``c = Gains.sway_gain`` 1/s, ``beta = Gains.slope_scale`` m/(rad s), ``A =
+Gains.target_bound`` rad/s) gives ``Psi0 + b alpha = -c z2`` where ``|b| >> beta`` and the
+bound is not reached. The target passes through a first-order filter (dynamic surface
+control): ``alpha_f' = (alpha - alpha_f) / T`` (``T = Gains.target_filter`` s, alpha_f(0)
+= alpha(0)), and with ``z3~ = z3 - alpha_f``
+
+    u2 = alpha_f' - k3 z3~ - k2 b z2,
+
+so that along (20) without disturbances ``V = (z1^2 + z2^2 + z3~^2 / k2) / 2`` has
+
+    V' = -k1 z1^2 - (k3 / k2) z3~^2 + z2 (Psi0 + b alpha_f)
+
+exactly. Every term is a smooth bounded function of the state: no division can reach zero
+(``b^2 + beta^2 >= beta^2``), and ``|alpha_f| <= A``.
 """
 
 from __future__ import annotations
@@ -41,7 +55,11 @@ from formation_mj.reference import Reference, ReferenceGenerator, ReferenceOptio
 from formation_mj.topology import Link
 from formation_mj.vessel import ParameterError, VesselModel, body_acceleration
 
-__all__ = ["Gains", "ControlOutput", "ControllerSingularity", "FollowerController", "error_terms"]
+__all__ = ["Gains", "ControlOutput", "ControllerSingularity", "FollowerController", "error_terms",
+           "yaw_target", "YAW_LAWS"]
+
+YAW_LAWS = ("literal", "bounded", "backstepping")
+_REGULARISERS = ("epsilon", "psi_ratio_bound", "yaw_gain_bound")
 
 
 class ControllerSingularity(ArithmeticError):
@@ -51,12 +69,12 @@ class ControllerSingularity(ArithmeticError):
 def singularity_message(cross: float) -> str:
     """What a ControllerSingularity says, given Psi * z2."""
     return (f"literal law (23) divides by z3 = 0 with Psi*z2 = {cross:.3g} "
-            "(regularise it: epsilon, psi_ratio_bound or yaw_gain_bound > 0)")
+            "(use yaw_law = 'backstepping', or 'bounded' with epsilon, psi_ratio_bound or yaw_gain_bound > 0)")
 
 
 @dataclasses.dataclass(frozen=True)
 class Gains:
-    """Gains of (14), (22), (23) (Section IV: lambda = 2, k1 = 3, k2 = k3 = 1)."""
+    """Gains of (14), (22) and the yaw law (Section IV: lambda = 2, k1 = 3, k2 = k3 = 1)."""
 
     lambda1: float = 2.0  # 1/s
     lambda2: float = 2.0  # 1/s
@@ -64,20 +82,38 @@ class Gains:
     k1: float = 3.0  # 1/s
     k2: float = 1.0  # rad^2/m^2 (V = (z1^2 + z2^2 + z3^2/k2)/2 has units m^2/s^2)
     k3: float = 1.0  # 1/s
-    epsilon: float = 0.0  # absolute regularisation of 1/z3 in (23), rad/s; 0 = none
-    psi_ratio_bound: float = 0.0  # M, bound on Psi/z3 in (23), m/(rad s); 0 = none
-    yaw_gain_bound: float = 0.0  # G, bound on d u2/d z3 of the (23) term, 1/s; 0 = none
+    yaw_law: str = "backstepping"  # one of YAW_LAWS
+    # "bounded": regularisers of 1/z3 (module docstring); 0 switches one off
+    epsilon: float = 0.0  # rad/s
+    psi_ratio_bound: float = 0.5  # M, m/(rad s)
+    yaw_gain_bound: float = 50.0  # G, 1/s
+    # "backstepping": target of z3 (module docstring)
+    sway_gain: float = 1.0  # c, rate at which the target drives z2 to zero, 1/s
+    slope_scale: float = 0.05  # beta, regularises 1/b, m/(rad s)
+    target_bound: float = 1.0  # A, bound on the target of z3, rad/s
+    target_filter: float = 0.3  # T, time constant of the target's filter, s
 
     def __post_init__(self) -> None:
+        if self.yaw_law not in YAW_LAWS:
+            raise ParameterError(f"yaw_law must be one of {', '.join(map(repr, YAW_LAWS))}, got {self.yaw_law!r}")
         for field in dataclasses.fields(self):
+            if field.name == "yaw_law":
+                continue
             value = getattr(self, field.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ParameterError(f"{field.name} must be a finite number, got {value!r}")
-            if field.name in ("epsilon", "psi_ratio_bound", "yaw_gain_bound"):
+            if field.name in _REGULARISERS:
                 if value < 0:
                     raise ParameterError(f"{field.name} must be >= 0, got {value!r}")
             elif value <= 0:
                 raise ParameterError(f"{field.name} must be positive, got {value!r}")
+
+    @property
+    def law_parameters(self) -> dict[str, float]:
+        """The parameters of the chosen yaw law beyond k2 and k3 (for summaries)."""
+        names = {"literal": (), "bounded": _REGULARISERS,
+                 "backstepping": ("sway_gain", "slope_scale", "target_bound", "target_filter")}[self.yaw_law]
+        return {name: getattr(self, name) for name in names}
 
     @property
     def satisfies_theorem_1(self) -> bool:
@@ -97,6 +133,8 @@ class ControlOutput:
         error: q_i - q_bar_i (m, m, rad), shape (3,).
         reference: the reference used.
         broadcast: the follower's own message for this instant.
+        target: the filtered target alpha_f of z3 that u2 used, rad/s ("backstepping";
+            0 for the other laws).
     """
 
     tau: np.ndarray
@@ -106,6 +144,7 @@ class ControlOutput:
     error: np.ndarray
     reference: Reference
     broadcast: Broadcast
+    target: float = 0.0
 
 
 def error_terms(
@@ -154,6 +193,7 @@ class FollowerController:
         self.gains = gains
         self.period = period  # control period, s
         self.reference = ReferenceGenerator(model, links, reference_options)
+        self._target: float | None = None  # alpha_f of the "backstepping" law, rad/s
 
     def step(
         self,
@@ -175,23 +215,46 @@ class FollowerController:
         """
         ref = self.reference.update(heading, relative_positions, messages)
         z, psi, _, drift = error_terms(self.model, self.gains, heading, v, ref)
-        u = np.array([-self.gains.k1 * z[0], self.yaw_feedback(z, psi)])
+        target = 0.0
+        if self.gains.yaw_law == "backstepping":
+            alpha, slope = yaw_target(self.model, self.gains, v[0], z, psi)
+            if self._target is None:
+                self._target = alpha  # alpha_f(0) = alpha(0): no derivative kick at the start
+            target = self._target
+            target_rate = (alpha - target) / self.gains.target_filter
+            u2 = target_rate - self.gains.k3 * (z[2] - target) - self.gains.k2 * slope * z[1]
+            self._target = target + self.period * target_rate
+        else:
+            u2 = self.yaw_feedback(z, psi)
+        u = np.array([-self.gains.k1 * z[0], u2])
         tau = u + drift
         self.reference.advance(self.period)
         error = np.array([ref.position_error[0], ref.position_error[1], heading - ref.heading])
-        return ControlOutput(tau, z, psi, u, error, ref, make_broadcast(self.model, heading, v, tau))
+        return ControlOutput(tau, z, psi, u, error, ref, make_broadcast(self.model, heading, v, tau), target)
 
     def yaw_feedback(self, z: np.ndarray, psi: float) -> float:
-        """u2 of (23), literal or regularised (module docstring), rad/s^2."""
+        """u2 of the "literal" or "bounded" law (module docstring), rad/s^2."""
         g = self.gains
         cross = psi * z[1]
-        den = z[2] ** 2 + g.epsilon**2
-        if g.psi_ratio_bound:
-            den += (psi / g.psi_ratio_bound) ** 2
-        if g.yaw_gain_bound:
-            den += g.k2 * abs(cross) / g.yaw_gain_bound
+        den = z[2] ** 2
+        if g.yaw_law == "bounded":
+            den += g.epsilon**2
+            if g.psi_ratio_bound:
+                den += (psi / g.psi_ratio_bound) ** 2
+            if g.yaw_gain_bound:
+                den += g.k2 * abs(cross) / g.yaw_gain_bound
         if den == 0.0:
             if cross == 0.0:
                 return 0.0
             raise ControllerSingularity(singularity_message(cross))
         return -g.k3 * z[2] - g.k2 * cross * z[2] / den
+
+
+def yaw_target(model: VesselModel, gains: Gains, vx: float, z: np.ndarray, psi: float) -> tuple[float, float]:
+    """``(alpha, b)`` of the "backstepping" law: the unfiltered target of z3 (rad/s) and
+    ``b = dPsi/dz3 = (1 - eta) vx`` (m/(rad s)); module docstring."""
+    b = (1.0 - model.eta) * vx
+    psi0 = psi - b * z[2]
+    bound = gains.target_bound
+    x = b * (psi0 + gains.sway_gain * z[1]) / ((b * b + gains.slope_scale * gains.slope_scale) * bound)
+    return -bound * math.tanh(x), b

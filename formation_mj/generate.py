@@ -17,10 +17,8 @@ weights 1/2 each, so followers hear several neighbours and information takes sev
 paths). Offsets are the slot differences, consistent around every cycle by construction.
 Initial poses are the slots displaced by a seeded random error.
 
-The defaults are what forms a large fleet (README "Large fleets"): the literal (23), as
-the paper's regularisation leaves 30-45 % of a 100-vessel fleet stalled with a constant
-sideways error (z3 = 0, Psi -> 0, z2 != 0), and the star, as the literal law's tau2
-spikes where z3 crosses zero blow up some deep trees.
+The yaw law is the paper scene's default, ``"backstepping"``, unless ``yaw_law`` names
+another (``controller.YAW_LAWS``; the benchmark behind the choice: README, "The yaw law").
 """
 
 from __future__ import annotations
@@ -34,14 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
+from formation_mj.controller import YAW_LAWS
 from formation_mj.vessel import ParameterError
 
 __all__ = ["FleetSpec", "FORMATIONS", "TOPOLOGIES", "slots", "links", "fleet_scene"]
 
 FORMATIONS = ("line", "column", "wedge", "grid")
 TOPOLOGIES = ("star", "chain", "tree", "mesh")
-YAW_LAWS = ("literal", "regularized")
-LITERAL = {"epsilon": 0.0, "psi_ratio_bound": 0.0, "yaw_gain_bound": 0.0}  # (23) as printed
 CRUISE_M_S = 0.3  # every vessel starts at the leader's cruise speed
 TEMPLATE = Path(__file__).resolve().parents[1] / "scenes" / "paper_triangle.toml"
 
@@ -56,7 +53,7 @@ class FleetSpec:
     spacing: float = 2.0  # slot spacing, m
     branching: int = 2  # children per vessel in "tree" and "mesh"
     duration: float = 60.0  # s
-    yaw_law: str = "literal"  # "literal" (23), or "regularized" as in the paper scene
+    yaw_law: str = "backstepping"  # one of controller.YAW_LAWS
     types: tuple[str, ...] = ("linear", "nonlinear")  # the paper's hull types, cycled over the followers
     initial_error: float = 0.3  # largest initial position error per axis, m
     heading_error: float = 10.0  # largest initial heading error, degrees (all slots face north)
@@ -128,7 +125,7 @@ def fleet_scene(spec: FleetSpec, out_dir: Path) -> dict:
         "description": (f"{spec.vessels} vessels in a {spec.formation} over a {spec.topology} topology "
                         f"(formation-mj generate, seed {spec.seed})"),
         "simulation": {**template["simulation"], "duration_s": spec.duration, "seed": spec.seed},
-        "controller": {**template["controller"], **(LITERAL if spec.yaw_law == "literal" else {})},
+        "controller": {**template["controller"], "yaw_law": spec.yaw_law},
         "reference": template["reference"],
         "vessel_types": copy.deepcopy(template["vessel_types"]),
     }

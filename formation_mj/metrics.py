@@ -50,14 +50,18 @@ def summarize(result: RunResult) -> dict:
         model = scene.models[j]
         settle = None if result.diverged else settle_time(traj.time, err, sim.settle_threshold)
         tau1, tau2 = _peak(applied[:, j, 0]), _peak(applied[:, j, 1])
+        limit = scene.input_limits[j]
+        held1, held2 = (None if x is None else min(x, bound) for x, bound in zip((tau1, tau2), limit))
         followers[name] = {
             "settle_time_s": settle,
             "final_position_error_m": _finite(err[-1]),
             "final_heading_error_rad": _finite(traj.errors[-1, i, 2]),
             "peak_abs_tau1": tau1,
             "peak_abs_tau2": tau2,
-            "peak_surge_force_n": None if tau1 is None else tau1 * model.inertia.m11,
-            "peak_yaw_moment_nm": None if tau2 is None else tau2 * model.inertia.m33,
+            "peak_applied_abs_tau1": held1,
+            "peak_applied_abs_tau2": held2,
+            "peak_surge_force_n": None if held1 is None else held1 * model.inertia.m11,
+            "peak_yaw_moment_nm": None if held2 is None else held2 * model.inertia.m33,
             "low_speed_active_s": float(np.count_nonzero(traj.low_speed[:, i]) * sim.control_period),
             "saturated_s": float(np.count_nonzero(saturated[:, j]) * sim.control_period),
         }
@@ -73,11 +77,11 @@ def summarize(result: RunResult) -> dict:
         "integrator": sim.integrator,
         "physics_step_s": sim.physics_step,
         "control_period_s": sim.control_period,
-        "epsilon": scene.gains.epsilon,
-        "psi_ratio_bound": scene.gains.psi_ratio_bound,
-        "yaw_gain_bound": scene.gains.yaw_gain_bound,
+        "yaw_law": scene.gains.yaw_law,
+        "yaw_law_parameters": scene.gains.law_parameters,
         "low_speed": scene.reference.low_speed,
         "speed_scale_m_s": scene.reference.speed_scale,
+        "max_yaw_rate_rad_s": scene.reference.max_yaw_rate,
         "theorem_1_gain_condition": scene.gains.satisfies_theorem_1,
         "duration_s": sim.duration,
         "simulated_s": simulated,

@@ -14,8 +14,18 @@ From these:
 
 Low-speed treatment (``ReferenceOptions.low_speed``): ``"literal"`` divides by ``vx_bar``
 and raises ``ReferenceSingularity`` at zero; ``"regularized"`` replaces ``1/vx_bar`` by
-``vx_bar / (vx_bar^2 + sigma^2)``. It is reported *active* while the two differ by more
-than 1 % (``|vx_bar| < ~10 sigma``). The reference derivatives passed on to the
+``vx_bar / (vx_bar^2 + sigma^2)``; ``"bounded"`` (the default) writes
+``omega_bar = n vx_bar / D`` with ``n = (f_y^D(vy_bar) - a_y) / (eta - 1)`` and
+
+    D = vx_bar^2 + sigma^2 exp(-vx_bar^2 / sigma^2) + (n / W)^2,
+
+``W = ReferenceOptions.max_yaw_rate`` (rad/s). Then ``|omega_bar| <= W / 2`` and
+``|d omega_bar / d vx_bar| <= W / (2 sigma)`` whatever the neighbours do, where the
+"regularized" form grows like ``n / sigma^2`` (``omega_bar_dot`` in the hundreds of rad/s^2
+while a neighbour's transient mixes into a reference at rest); the sigma term vanishes
+faster than any power above a few sigma, and the W term changes omega_bar by a
+relative ``(omega_bar / W)^2``. A treatment is reported *active* while it changes
+omega_bar by more than 1 %. The reference derivatives passed on to the
 controller are always the exact derivatives of the reference actually generated, so the
 reduced error dynamics (20) hold exactly either way; the regularisation only makes the
 reference momentarily infeasible for the vessel while it is active.
@@ -38,6 +48,7 @@ from formation_mj.vessel import ParameterError, VesselModel
 
 __all__ = ["ReferenceOptions", "Reference", "ReferenceGenerator", "ReferenceSingularity", "feasible_motion"]
 
+LOW_SPEED = ("literal", "regularized", "bounded")
 LOW_SPEED_ACTIVE_FRACTION = 0.01
 SPEED_SINGULARITY = ("reference surge speed vx_bar is exactly zero: (12) has no solution for omega_bar "
                      "under the literal low-speed treatment (use low_speed = 'regularized')")
@@ -51,13 +62,16 @@ class ReferenceSingularity(ArithmeticError):
 class ReferenceOptions:
     """How the reference generator treats low speed and picks its initial heading."""
 
-    low_speed: Literal["literal", "regularized"] = "regularized"
+    low_speed: Literal["literal", "regularized", "bounded"] = "bounded"
     speed_scale: float = 0.05  # sigma of the regularised division, m/s
     initial_heading: Literal["neighbours", "own", "motion"] = "neighbours"
+    max_yaw_rate: float = 1.0  # W of the "bounded" treatment, rad/s
 
     def __post_init__(self) -> None:
-        if self.low_speed not in ("literal", "regularized"):
-            raise ParameterError(f"low_speed must be 'literal' or 'regularized', got {self.low_speed!r}")
+        if self.low_speed not in LOW_SPEED:
+            raise ParameterError(f"low_speed must be one of {', '.join(map(repr, LOW_SPEED))}, got {self.low_speed!r}")
+        if not (math.isfinite(self.max_yaw_rate) and self.max_yaw_rate > 0):
+            raise ParameterError(f"max_yaw_rate must be positive and finite, got {self.max_yaw_rate!r}")
         if self.initial_heading not in ("neighbours", "own", "motion"):
             raise ParameterError(
                 f"initial_heading must be 'neighbours', 'own' or 'motion', got {self.initial_heading!r}"
@@ -78,6 +92,8 @@ class Reference:
         velocity_rate: (vx_bar_dot, vy_bar_dot), m/s^2, shape (2,).
         omega_rate: omega_bar_dot, rad/s^2.
         world_velocity: p_bar_dot, m/s, shape (2,).
+        world_acceleration: p_bar_ddot, m/s^2, shape (2,).
+        world_jerk: p_bar_dddot, m/s^3, shape (2,).
         low_speed_active: whether the low-speed treatment changed omega_bar by > 1 %.
     """
 
@@ -88,6 +104,8 @@ class Reference:
     velocity_rate: np.ndarray
     omega_rate: float
     world_velocity: np.ndarray
+    world_acceleration: np.ndarray
+    world_jerk: np.ndarray
     low_speed_active: bool
 
 
@@ -114,6 +132,21 @@ def feasible_motion(
     ay = -s * acceleration[0] + c * acceleration[1]
     jy = -s * jerk[0] + c * jerk[1]
     sigma2 = options.speed_scale**2
+    k = 1.0 / (model.eta - 1.0)
+    numerator = model.sway_damping(vy) - ay
+    if options.low_speed == "bounded":
+        n = k * numerator
+        fade = math.exp(-vx * vx / sigma2)
+        w2 = options.max_yaw_rate**2
+        den = vx * vx + sigma2 * fade + n * n / w2
+        omega = n * vx / den
+        active = (den - vx * vx) / den > LOW_SPEED_ACTIVE_FRACTION
+        vx_dot = omega * vy + ax
+        vy_dot = -omega * vx + ay
+        n_dot = k * (model.sway_damping_slope(vy) * vy_dot - (-omega * ax + jy))
+        den_dot = 2.0 * vx * vx_dot * (1.0 - fade) + 2.0 * n * n_dot / w2
+        omega_dot = ((n_dot * vx + n * vx_dot) * den - n * vx * den_dot) / (den * den)
+        return np.array([vx, vy]), omega, np.array([vx_dot, vy_dot]), omega_dot, active
     if options.low_speed == "literal":
         if vx == 0.0:
             raise ReferenceSingularity(SPEED_SINGULARITY)
@@ -122,8 +155,6 @@ def feasible_motion(
         den = vx * vx + sigma2
         gain, gain_slope = vx / den, (sigma2 - vx * vx) / den**2
         active = sigma2 / den > LOW_SPEED_ACTIVE_FRACTION
-    k = 1.0 / (model.eta - 1.0)
-    numerator = model.sway_damping(vy) - ay
     omega = k * numerator * gain
     vx_dot = omega * vy + ax
     vy_dot = -omega * vx + ay
@@ -167,7 +198,7 @@ class ReferenceGenerator:
             self.model, self.options, self.heading, velocity, acceleration, jerk
         )
         self._last = (omega, omega_dot)
-        return Reference(error, self.heading, v_bar, omega, v_dot, omega_dot, velocity, active)
+        return Reference(error, self.heading, v_bar, omega, v_dot, omega_dot, velocity, acceleration, jerk, active)
 
     def advance(self, h: float) -> None:
         """Integrate theta_bar over one control period ``h`` (s) after an update."""

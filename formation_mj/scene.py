@@ -43,7 +43,8 @@ __all__ = [
 
 INTEGRATORS = ("rk4", "adaptive")
 ENGINES = ("auto", "native", "python")  # formation_mj.plants.mujoco_plant
-GAIN_KEYS = ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon", "psi_ratio_bound", "yaw_gain_bound")
+GAIN_KEYS = ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3")  # required: the paper's gains
+LAW_KEYS = ("epsilon", "psi_ratio_bound", "yaw_gain_bound", "sway_gain", "slope_scale", "target_bound")
 
 
 class SceneError(ValueError):
@@ -481,11 +482,15 @@ def parse_scene(data: dict, file: str) -> Scene:
     description = top.get("description", "str", "")
     simulation = _simulation(top)
     c = top.table("controller")
+    defaults = Gains()
     gains = _build(
         c,
         None,
         Gains,
         *(c.get(k, "float") for k in GAIN_KEYS),
+        c.get("yaw_law", "str", defaults.yaw_law),
+        *(c.get(k, "float", getattr(defaults, k)) for k in LAW_KEYS),
+        c.get("target_filter_s", "float", defaults.target_filter),
     )
     c.finish()
     r = top.table("reference")
@@ -496,6 +501,7 @@ def parse_scene(data: dict, file: str) -> Scene:
         r.get("low_speed", "str"),
         r.get("speed_scale_m_s", "float"),
         r.get("initial_heading", "str"),
+        r.get("max_yaw_rate_rad_s", "float", ReferenceOptions().max_yaw_rate),
     )
     r.finish()
     types = _vessel_types(top, Path(file).resolve().parent)

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from formation_mj import simulation
-from formation_mj.controller import ControllerSingularity, FollowerController, Gains
+from formation_mj.controller import ControllerSingularity, FollowerController, Gains, yaw_target
 from formation_mj.reference import ReferenceOptions
 from formation_mj.topology import Link
 from formation_mj.vessel import ParameterError
 from helpers import paper_scene
-from test_vessel import LINEAR
+from test_vessel import LINEAR, POWER
 
 
 def _state(scene, shift=(0.0, 0.0)):
@@ -53,14 +53,16 @@ def test_controller_cannot_read_global_position():
     assert params == ["self", "heading", "v", "relative_positions", "messages"]
 
 
-def _single(epsilon, ratio_bound=0.0, gain_bound=0.0):
+def _single(epsilon, ratio_bound=0.0, gain_bound=0.0, law="bounded"):
     link = (Link("f", "l", 1.0, (0.0, 0.0)),)
-    gains = Gains(epsilon=epsilon, psi_ratio_bound=ratio_bound, yaw_gain_bound=gain_bound)
+    gains = Gains(yaw_law=law, epsilon=epsilon, psi_ratio_bound=ratio_bound, yaw_gain_bound=gain_bound)
     return FollowerController(LINEAR, link, gains, ReferenceOptions(), 0.01)
 
 
-def test_literal_law_reports_division_by_zero_z3():
-    ctrl = _single(0.0)
+@pytest.mark.parametrize("law", ["literal", "bounded"])
+def test_literal_law_reports_division_by_zero_z3(law):
+    """The literal law, and the bounded form with every regulariser 0, divide by z3."""
+    ctrl = _single(0.0, law=law)
     with pytest.raises(ControllerSingularity, match="z3 = 0"):
         ctrl.yaw_feedback(np.array([0.1, 0.5, 0.0]), psi=0.2)
     assert ctrl.yaw_feedback(np.array([0.1, 0.0, 0.0]), psi=0.2) == 0.0
@@ -109,7 +111,54 @@ def test_gain_bound_limits_the_local_gain_at_every_scale(scale):
     assert slope(unbounded) > 1e3
 
 
-@pytest.mark.parametrize("field, value", [("k1", 0.0), ("lambda2", -1.0), ("epsilon", -1e-3), ("k3", math.nan)])
+def test_literal_law_ignores_the_regularisers():
+    literal = _single(0.1, 0.5, 50.0, law="literal")
+    z = np.array([0.0, 0.5, 0.02])
+    assert literal.yaw_feedback(z, 0.2) == pytest.approx(-1.0 * 0.02 - 1.0 * 0.2 * 0.5 / 0.02, rel=1e-15)
+
+
+@pytest.mark.parametrize("model", [LINEAR, POWER], ids=["linear", "power"])
+def test_backstepping_target_is_bounded_and_steers_z2(model):
+    """|alpha| <= A everywhere (no division can reach zero: b = 0, z3 = 0, Psi = 0 included);
+    where |b| >> beta and the bound is far, Psi0 + b alpha = -c z2 (the design equation)."""
+    gains = Gains(sway_gain=0.7, slope_scale=0.03, target_bound=1.3)
+    rng = np.random.default_rng(11)
+    for vx, z2, z3, psi in rng.normal(scale=[1.0, 3.0, 3.0, 5.0], size=(500, 4)):
+        alpha, b = yaw_target(model, gains, vx, np.array([0.0, z2, z3]), psi)
+        assert abs(alpha) <= gains.target_bound and b == pytest.approx((1 - model.eta) * vx, rel=1e-15)
+        psi0 = psi - b * z3
+        assert alpha * b * (psi0 + gains.sway_gain * z2) <= 0  # always turns the right way
+    assert yaw_target(model, gains, 0.0, np.array([0.0, 1.0, 0.0]), 0.0) == (0.0, 0.0)
+    vx, z2, z3 = 2.0, 1e-3, 0.4
+    b = (1 - model.eta) * vx
+    psi = b * z3 + 2e-4  # Psi0 = 2e-4
+    alpha, _ = yaw_target(model, gains, vx, np.array([0.0, z2, z3]), psi)
+    rho = b * b / (b * b + gains.slope_scale**2)  # 1 - rho = beta^2 / (b^2 + beta^2) ~ 3e-3
+    expected = -rho * gains.sway_gain * z2 + (1 - rho) * 2e-4
+    assert 2e-4 + b * alpha == pytest.approx(expected, rel=1e-5)  # tanh(x) = x (1 - x^2/3 ...)
+    assert expected == pytest.approx(-gains.sway_gain * z2, rel=5e-3)
+
+
+def test_backstepping_filter_starts_on_the_target_and_moves_towards_it():
+    """alpha_f(0) = alpha(0) (no derivative kick), then alpha_f += h (alpha - alpha_f) / T."""
+    scene = paper_scene()
+    controller = simulation.network_controller(scene)
+    q, v = _state(scene)
+    follower = controller.followers["vessel1"]
+    first = controller.step(0.0, q, v).followers["vessel1"]
+    alpha0, _ = yaw_target(follower.model, follower.gains, v[1, 0], first.z, first.psi)
+    assert first.target == alpha0
+    second = controller.step(0.01, q, v).followers["vessel1"]
+    alpha1, _ = yaw_target(follower.model, follower.gains, v[1, 0], second.z, second.psi)
+    assert second.target == pytest.approx(alpha0, abs=1e-15)  # alpha(0) - alpha_f(0) = 0
+    third = controller.step(0.02, q, v).followers["vessel1"]
+    T, h = follower.gains.target_filter, 0.01
+    assert third.target == pytest.approx(alpha0 + h * (alpha1 - alpha0) / T, rel=1e-12)
+
+
+@pytest.mark.parametrize("field, value", [("k1", 0.0), ("lambda2", -1.0), ("epsilon", -1e-3), ("k3", math.nan),
+                                          ("yaw_law", "regularized"), ("target_filter", 0.0),
+                                          ("slope_scale", -0.1), ("sway_gain", True)])
 def test_bad_gains_are_rejected(field, value):
     with pytest.raises(ParameterError, match=field):
         Gains(**{field: value})

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from formation_mj import simulation
+from formation_mj.controller import yaw_target
 from helpers import HeldInputNetwork, paper_scene
 
 
@@ -84,9 +85,7 @@ def test_lyapunov_derivative_26_under_the_literal_law():
     """
     def edit(data):
         data["simulation"]["duration_s"] = 6.0
-        data["controller"]["epsilon"] = 0.0
-        data["controller"]["psi_ratio_bound"] = 0.0
-        data["controller"]["yaw_gain_bound"] = 0.0
+        data["controller"]["yaw_law"] = "literal"
     scene = paper_scene(edit)
     g = scene.gains
     traj = simulation.run(scene, "model").trajectory
@@ -107,3 +106,54 @@ def test_lyapunov_derivative_26_under_the_literal_law():
             assert v_dot == pytest.approx(expected, rel=1e-5, abs=1e-9)
             checked += 1
     assert checked >= 10
+
+
+def _distinct_gains(data):
+    """Every gain different, so that a swapped pair cannot cancel out."""
+    data["simulation"]["duration_s"] = 4.0
+    data["controller"].update(lambda1=1.7, lambda2=2.3, lambda3=2.9, k1=3.1, k2=0.8, k3=1.3, yaw_law="backstepping",
+                              sway_gain=0.9, slope_scale=0.07, target_bound=1.2, target_filter_s=0.25)
+    data["vessels"][1]["position_m"] = [-3.0, 1.5]  # a start far enough off to keep the target busy
+    data["vessels"][1]["heading_deg"] = -120.0
+
+
+def test_lyapunov_derivative_under_the_backstepping_law():
+    """With z3~ = z3 - alpha_f, V = (z1^2 + z2^2 + z3~^2/k2)/2 has, just after each control
+    instant, V_dot = -k1 z1^2 - (k3/k2) z3~^2 + z2 (Psi0 + b alpha_f) (controller docstring).
+
+    The loop is run here to read alpha_f; alpha_f moves linearly over the period at the
+    held rate (alpha - alpha_f)/T, as u2 assumes. Differences as for (26).
+    """
+    scene = paper_scene(_distinct_gains)
+    g, period = scene.gains, scene.simulation.control_period
+    controller = simulation.network_controller(scene)
+    records = []
+    with simulation.make_plant(scene, "model") as plant:
+        for k in range(int(round(2.0 / period))):
+            q, v = plant.state()
+            out = controller.step(k * period, q, v)
+            records.append((k * period, q, v, out))
+            plant.advance(out.tau, period)
+    checked = 0
+    for k in range(0, len(records), 13):
+        t, q, v, out = records[k]
+        theta_bar = {name: o.reference.heading for name, o in out.followers.items()}
+        net = HeldInputNetwork(scene, t, q, v, theta_bar, out.tau)
+        for name, o in out.followers.items():
+            i = scene.names.index(name)
+            model = scene.models[i]
+            alpha, b = yaw_target(model, g, v[i, 0], o.z, o.psi)
+            rate = (alpha - o.target) / g.target_filter
+            h = 1e-5
+
+            def V(m):
+                z = net.at(t + m * h, name)[0]
+                return 0.5 * (z[0] ** 2 + z[1] ** 2 + (z[2] - o.target - m * h * rate) ** 2 / g.k2)
+
+            v_dot = (-3 * V(0) + 4 * V(1) - V(2)) / (2 * h)
+            z = o.z
+            psi0 = o.psi - b * z[2]
+            expected = -g.k1 * z[0] ** 2 - g.k3 / g.k2 * (z[2] - o.target) ** 2 + z[1] * (psi0 + b * o.target)
+            assert v_dot == pytest.approx(expected, rel=1e-5, abs=1e-8)
+            checked += 1
+    assert checked >= 20

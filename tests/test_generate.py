@@ -61,10 +61,10 @@ def test_every_generated_scene_loads(formation, topology, tmp_path):
 
 def test_generated_scene_keeps_the_paper_parameters(tmp_path):
     paper = tomllib.loads((ROOT / "scenes" / "paper_triangle.toml").read_text())
-    data = fleet_scene(FleetSpec(vessels=4, yaw_law="regularized"), tmp_path)
-    assert data["controller"] == paper["controller"]
-    literal = fleet_scene(FleetSpec(vessels=4), tmp_path)["controller"]
-    assert literal["epsilon"] == literal["psi_ratio_bound"] == literal["yaw_gain_bound"] == 0.0
+    data = fleet_scene(FleetSpec(vessels=4), tmp_path)
+    assert data["controller"] == paper["controller"]  # the default law is the paper scene's
+    literal = fleet_scene(FleetSpec(vessels=4, yaw_law="literal"), tmp_path)["controller"]
+    assert literal == {**paper["controller"], "yaw_law": "literal"}
     assert {k: v for k, v in data["vessel_types"]["linear"].items() if k != "mjcf"} == \
         {k: v for k, v in paper["vessel_types"]["linear"].items() if k != "mjcf"}
 

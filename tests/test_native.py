@@ -48,8 +48,23 @@ def _mismatch_and_limits(d):
     d["vessel_types"]["nonlinear"].update(surge_force_limit_n=8.0, yaw_moment_limit_nm=2.0)
 
 
+DISTINCT = dict(lambda1=1.7, lambda2=2.3, lambda3=2.9, k1=3.1, k2=0.8, k3=1.3)  # a swapped pair shows
+
+
+def _law(law, **params):
+    def edit(d):
+        d["controller"].update(DISTINCT, yaw_law=law, **params)
+        d["reference"].update(speed_scale_m_s=0.04, max_yaw_rate_rad_s=0.7)
+        d["vessels"][1].update(position_m=[-3.0, 1.5], heading_deg=-120.0)  # the yaw law kept busy
+    return edit
+
+
 CASES = {
     "paper": lambda d: None,
+    "backstepping-distinct-gains": _law("backstepping", sway_gain=0.9, slope_scale=0.07, target_bound=1.2,
+                                        target_filter_s=0.25),
+    "bounded-distinct-gains": _law("bounded", epsilon=0.03, psi_ratio_bound=0.4, yaw_gain_bound=30.0),
+    "regularized-reference": lambda d: d["reference"].update(low_speed="regularized", speed_scale_m_s=0.02),
     "disturbances": _disturbed,
     "current": _current,
     "cycle-own-heading": lambda d: (_cycle(d), d["reference"].update(initial_heading="own")),
@@ -67,7 +82,7 @@ CASES = {
 def _both(edit, plant="mujoco", duration=6.0):
     def full(d):
         d["simulation"]["duration_s"] = duration
-        edit(d)
+        edit(d)  # may shorten the run
     scene = paper_scene(full)
     return {engine: simulation.run(scene, plant, engine=engine) for engine in ("native", "python")}
 
@@ -89,6 +104,14 @@ def test_native_loop_matches_the_python_loop(case):
     runs = _both(CASES[case])
     _assert_same(runs)
     assert np.ptp(runs["native"].trajectory.poses[:, 0, :2], axis=0).max() > 0.8  # the leader really moved
+
+
+def test_native_literal_law_matches_until_z3_nears_zero():
+    """1.4 s: at 1.43 s vessel 2 has z3 = 6e-4, where the literal law turns a 1e-16
+    difference into 6e-9 in tau2 (README, "The yaw law": it is ill-conditioned)."""
+    runs = _both(_law("literal"), duration=1.4)
+    _assert_same(runs)
+    assert np.abs(runs["native"].trajectory.inputs[:, 1:, 1]).max() > 10  # the 1/z3 term is exercised
 
 
 def test_native_loop_matches_on_the_fluid_plant_with_wind_and_disturbances():

@@ -50,21 +50,25 @@ def test_summary_and_trajectory_have_the_documented_fields(paper_run):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_follower_1_reference_heading_is_the_leaders():
+@pytest.mark.parametrize("low_speed, key, values, ratio", [
+    ("regularized", "speed_scale_m_s", (0.02, 0.005), 16.0),  # omega_bar scaled by 1 - sigma^2/(vx^2 + sigma^2)
+    ("bounded", "max_yaw_rate_rad_s", (1.0, 2.0), 4.0),  # by ~1 - (omega_bar/W)^2; sigma's term fades
+])
+def test_follower_1_reference_heading_is_the_leaders(low_speed, key, values, ratio):
     """Vessel 1 is identical to the leader and only offset: theta_0 solves its (12).
 
-    The one departure is the low-speed regularisation, which scales omega_bar by
-    1 - sigma^2/(vx_bar^2 + sigma^2): the deviation must shrink as sigma^2.
+    The one departure is the low-speed treatment: the deviation must shrink as the
+    treatment's own term does.
     """
     deviation = {}
-    for sigma in (0.02, 0.005):
+    for value in values:
         def edit(d):
             d["simulation"]["duration_s"] = 60.0
-            d["reference"]["speed_scale_m_s"] = sigma
+            d["reference"].update({"low_speed": low_speed, "speed_scale_m_s": 0.05, key: value})
         traj = simulation.run(paper_scene(edit), "model").trajectory
-        deviation[sigma] = np.max(np.abs(traj.references[:, 0, 2] - traj.poses[:, 0, 2]))
-    assert deviation[0.02] < 1e-4
-    assert deviation[0.02] / deviation[0.005] == pytest.approx(16.0, rel=0.1)
+        deviation[value] = np.max(np.abs(traj.references[:, 0, 2] - traj.poses[:, 0, 2]))
+    assert deviation[values[0]] < 1e-4
+    assert deviation[values[0]] / deviation[values[1]] == pytest.approx(ratio, rel=0.1)
 
 
 def test_same_scene_same_output_bit_for_bit(tmp_path):

@@ -67,8 +67,9 @@ def test_reference_heading_makes_the_virtual_vessel_obey_12(model):
         assert not active
 
 
-def test_regularized_rate_is_the_exact_derivative_at_low_speed():
-    opts = ReferenceOptions(low_speed="regularized", speed_scale=0.05)
+@pytest.mark.parametrize("low_speed", ["regularized", "bounded"])
+def test_low_speed_rate_is_the_exact_derivative_at_low_speed(low_speed):
+    opts = ReferenceOptions(low_speed=low_speed, speed_scale=0.05, max_yaw_rate=0.7)
     heading = 0.3
 
     def at(t):  # reference crawling at ~1 cm/s, accelerating sideways
@@ -95,3 +96,30 @@ def test_regularized_reference_is_finite_at_rest():
     out = feasible_motion(LINEAR, ReferenceOptions(), 0.0, np.zeros(2), np.array([0.0, 1.0]), np.zeros(2))
     assert all(np.all(np.isfinite(x)) for x in out[:4])
     assert out[1] == 0.0 and out[4]
+
+
+@pytest.mark.parametrize("model", [LINEAR, POWER], ids=["linear", "power"])
+def test_bounded_reference_yaw_rate_never_exceeds_half_its_bound(model):
+    """|omega_bar| <= W / 2 whatever the neighbours broadcast (AM-GM on its denominator)."""
+    rng = np.random.default_rng(7)
+    opts = ReferenceOptions(low_speed="bounded", speed_scale=0.05, max_yaw_rate=0.8)
+    worst = 0.0
+    for _ in range(2000):
+        vel, acc, jerk = rng.normal(scale=[0.3, 5.0, 50.0])[:, None] * rng.normal(size=(3, 2))
+        _, omega, v_dot, omega_dot, _ = feasible_motion(model, opts, rng.uniform(-4, 4), vel, acc, jerk)
+        assert np.all(np.isfinite(v_dot)) and math.isfinite(omega_dot)
+        worst = max(worst, abs(omega))
+    assert 0.3 < worst <= 0.4 + 1e-12
+
+
+def test_bounded_reference_is_the_feasible_one_under_way():
+    """Above a few sigma and well under W, the bounded treatment is (12) itself."""
+    opts = ReferenceOptions(low_speed="bounded", speed_scale=0.05, max_yaw_rate=1.0)
+    literal = ReferenceOptions(low_speed="literal")
+    args = (0.2, np.array([0.3, 0.1]), np.array([0.01, -0.02]), np.array([0.001, 0.002]))
+    ours, exact = feasible_motion(POWER, opts, *args), feasible_motion(POWER, literal, *args)
+    assert abs(exact[1]) < 0.1
+    assert ours[1] == pytest.approx(exact[1], rel=2 * exact[1] ** 2)  # (omega_bar / W)^2
+    assert not ours[4]
+    at_rest = feasible_motion(LINEAR, opts, 0.0, np.zeros(2), np.array([0.0, 1.0]), np.zeros(2))
+    assert at_rest[1] == 0.0 and at_rest[4] and abs(at_rest[3]) < math.inf

@@ -192,8 +192,10 @@ typedef struct {
   double transition, start_speed, start_yaw_rate, autopilot_gain;
   // controller.Gains and reference.ReferenceOptions
   double lambda1, lambda2, lambda3, k1, k2, k3, epsilon, psi_ratio_bound, yaw_gain_bound;
-  int literal_speed;  // 1: low_speed = "literal"
-  double sigma;
+  double sway_gain, slope_scale, target_bound, target_filter;
+  int yaw_law;    // controller.YAW_LAWS: 0 literal, 1 bounded, 2 backstepping
+  int low_speed;  // reference.LOW_SPEED: 0 literal, 1 regularized, 2 bounded
+  double sigma, max_yaw_rate;
   int initial_heading;  // 0 neighbours, 1 own, 2 motion
   double period;        // control period, s
   // topology: followers in breadth-first order and their links
@@ -216,6 +218,8 @@ typedef struct {
   double* theta_bar;  // (nf,)
   int* theta_set;     // (nf,)
   double* last;       // (nf, 2) omega_bar, omega_bar_dot of the last update
+  double* target;     // (nf,) alpha_f of the backstepping law
+  int* target_set;    // (nf,)
   int leader_set;
   double leader_heading0;
   double* previous;   // (n, 7) last instant's messages
@@ -316,25 +320,36 @@ static int feasible_motion(const fm_loop* c, int i, double heading, const double
   double vx = cs * vel[0] + sn * vel[1], vy = -sn * vel[0] + cs * vel[1];
   double ax = cs * acc[0] + sn * acc[1], ay = -sn * acc[0] + cs * acc[1];
   double jy = -sn * jerk[0] + cs * jerk[1];
-  double sigma2 = c->sigma * c->sigma, gain, gain_slope;
-  if (c->literal_speed) {
-    if (vx == 0.0) return FM_SPEED_SINGULAR;
-    gain = 1.0 / vx, gain_slope = -1.0 / (vx * vx), *active = 0;
-  } else {
-    double den = vx * vx + sigma2;
-    gain = vx / den, gain_slope = (sigma2 - vx * vx) / (den * den);
-    *active = sigma2 / den > 0.01;  // reference.LOW_SPEED_ACTIVE_FRACTION
-  }
+  double sigma2 = c->sigma * c->sigma, gain = 0, gain_slope = 0;
   const double* m = c->nominal.m + 3 * i;
   double d22 = c->nominal.d[3 * i + 1], a22 = c->nominal.alpha[3 * i + 1];
   double k = 1.0 / (m[0] / m[1] - 1.0);
   double sway = vy ? -d22 * power(vy, a22) * copysign(1.0, vy) / m[1] : 0.0;  // VesselModel.sway_damping
   double slope = -d22 * a22 * power(vy, a22 - 1.0) / m[1];                 // .sway_damping_slope
-  double numerator = sway - ay;
-  *omega = k * numerator * gain;
-  double vx_dot = *omega * vy + ax, vy_dot = -*omega * vx + ay;
-  double numerator_dot = slope * vy_dot - (-*omega * ax + jy);
-  *omega_dot = k * (numerator_dot * gain + numerator * gain_slope * vx_dot);
+  double numerator = sway - ay, vx_dot, vy_dot;
+  if (c->low_speed == 2) {
+    double n = k * numerator, fade = exp(-vx * vx / sigma2), w2 = c->max_yaw_rate * c->max_yaw_rate;
+    double den = vx * vx + sigma2 * fade + n * n / w2;
+    *omega = n * vx / den;
+    *active = (den - vx * vx) / den > 0.01;  // reference.LOW_SPEED_ACTIVE_FRACTION
+    vx_dot = *omega * vy + ax, vy_dot = -*omega * vx + ay;
+    double n_dot = k * (slope * vy_dot - (-*omega * ax + jy));
+    double den_dot = 2.0 * vx * vx_dot * (1.0 - fade) + 2.0 * n * n_dot / w2;
+    *omega_dot = ((n_dot * vx + n * vx_dot) * den - n * vx * den_dot) / (den * den);
+  } else {
+    if (c->low_speed == 0) {
+      if (vx == 0.0) return FM_SPEED_SINGULAR;
+      gain = 1.0 / vx, gain_slope = -1.0 / (vx * vx), *active = 0;
+    } else {
+      double den = vx * vx + sigma2;
+      gain = vx / den, gain_slope = (sigma2 - vx * vx) / (den * den);
+      *active = sigma2 / den > 0.01;  // reference.LOW_SPEED_ACTIVE_FRACTION
+    }
+    *omega = k * numerator * gain;
+    vx_dot = *omega * vy + ax, vy_dot = -*omega * vx + ay;
+    double numerator_dot = slope * vy_dot - (-*omega * ax + jy);
+    *omega_dot = k * (numerator_dot * gain + numerator * gain_slope * vx_dot);
+  }
   vbar[0] = vx, vbar[1] = vy, vdot[0] = vx_dot, vdot[1] = vy_dot;
   return FM_OK;
 }
@@ -396,15 +411,29 @@ static int follower(fm_loop* c, int f, const double* q, const double* v, const d
   body_acceleration(&c->nominal, i, vi, fv);
   double psi = w * vx + se * a - ce * b + g[1] + fv[1];
   double drift[2] = {w * vy + ce * a + se * b - g[0] - fv[0], wbd - c->lambda3 * (w - wb) - fv[2]};
-  // controller.FollowerController.yaw_feedback
-  double cross = psi * z[1], den = z[2] * z[2] + c->epsilon * c->epsilon, u2;
-  if (c->psi_ratio_bound) den += (psi / c->psi_ratio_bound) * (psi / c->psi_ratio_bound);
-  if (c->yaw_gain_bound) den += c->k2 * fabs(cross) / c->yaw_gain_bound;
-  if (den == 0.0) {
-    if (cross != 0.0) { *detail = cross; return FM_YAW_SINGULAR; }
-    u2 = 0.0;
-  } else {
-    u2 = -c->k3 * z[2] - c->k2 * cross * z[2] / den;
+  double u2;
+  if (c->yaw_law == 2) {  // controller.yaw_target and the filter of FollowerController.step
+    const double* mi = c->nominal.m + 3 * i;
+    double slope_b = (1.0 - mi[0] / mi[1]) * vx, psi0 = psi - slope_b * z[2], A = c->target_bound;
+    double x = slope_b * (psi0 + c->sway_gain * z[1]) / ((slope_b * slope_b + c->slope_scale * c->slope_scale) * A);
+    double alpha = -A * tanh(x);
+    if (!c->target_set[f]) c->target[f] = alpha, c->target_set[f] = 1;
+    double target = c->target[f], rate = (alpha - target) / c->target_filter;
+    u2 = rate - c->k3 * (z[2] - target) - c->k2 * slope_b * z[1];
+    c->target[f] = target + c->period * rate;
+  } else {  // controller.FollowerController.yaw_feedback
+    double cross = psi * z[1], den = z[2] * z[2];
+    if (c->yaw_law == 1) {
+      den += c->epsilon * c->epsilon;
+      if (c->psi_ratio_bound) den += (psi / c->psi_ratio_bound) * (psi / c->psi_ratio_bound);
+      if (c->yaw_gain_bound) den += c->k2 * fabs(cross) / c->yaw_gain_bound;
+    }
+    if (den == 0.0) {
+      if (cross != 0.0) { *detail = cross; return FM_YAW_SINGULAR; }
+      u2 = 0.0;
+    } else {
+      u2 = -c->k3 * z[2] - c->k2 * cross * z[2] / den;
+    }
   }
   tau[0] = -c->k1 * z[0] + drift[0];
   tau[1] = u2 + drift[1];

@@ -12,14 +12,18 @@ from ctypes import c_double, c_int, c_long, c_void_p
 
 import numpy as np
 
+from formation_mj.controller import YAW_LAWS
 from formation_mj.current import Current
 from formation_mj.disturbances import DisturbanceField
+from formation_mj.reference import LOW_SPEED
 from formation_mj.vessel import VesselModel, coefficients
 
 __all__ = ["Forces", "Loop", "Record", "Packed", "pack_forces", "pack_loop", "pack_record", "check_layout",
            "HEADINGS"]
 
 HEADINGS = {"neighbours": 0, "own": 1, "motion": 2}  # ReferenceOptions.initial_heading
+GAIN_FIELDS = ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon", "psi_ratio_bound", "yaw_gain_bound",
+               "sway_gain", "slope_scale", "target_bound", "target_filter")  # fleet.c's order
 
 
 class Coeffs(ctypes.Structure):
@@ -41,15 +45,16 @@ class Loop(ctypes.Structure):
         ("n", c_int), ("leader", c_int), ("nominal", Coeffs),
         ("nseg", c_int), ("seg", c_void_p), ("transition", c_double), ("start_speed", c_double),
         ("start_yaw_rate", c_double), ("autopilot_gain", c_double),
-        *((name, c_double) for name in ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon",
-                                        "psi_ratio_bound", "yaw_gain_bound")),
-        ("literal_speed", c_int), ("sigma", c_double), ("initial_heading", c_int), ("period", c_double),
+        *((name, c_double) for name in GAIN_FIELDS),
+        ("yaw_law", c_int), ("low_speed", c_int), ("sigma", c_double), ("max_yaw_rate", c_double),
+        ("initial_heading", c_int), ("period", c_double),
         ("nf", c_int), ("order", c_void_p), ("link_start", c_void_p), ("neighbour", c_void_p),
         ("weight", c_void_p), ("offset", c_void_p),
         ("qadr", c_void_p), ("dadr", c_void_p), ("aadr", c_void_p), ("gear", c_void_p),
         ("substeps", c_int), ("step", c_double),
         ("wind", c_int), ("wv0", c_double * 2), ("wamp", c_double * 2), ("wperiod", c_double),
-        ("theta_bar", c_void_p), ("theta_set", c_void_p), ("last", c_void_p),
+        ("theta_bar", c_void_p), ("theta_set", c_void_p), ("last", c_void_p), ("target", c_void_p),
+        ("target_set", c_void_p),
         ("leader_set", c_int), ("leader_heading0", c_double),
         ("previous", c_void_p), ("has_previous", c_void_p), ("physics_steps", c_long),
     ]
@@ -137,11 +142,12 @@ def pack_loop(scene, compiled, fluid: bool) -> Packed:
     c.transition, c.autopilot_gain = schedule.transition, scene.leader.autopilot_gain
     c.start_speed, c.start_yaw_rate = schedule.start_speed, schedule.start_yaw_rate
     g = scene.gains
-    for name in ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon", "psi_ratio_bound", "yaw_gain_bound"):
+    for name in GAIN_FIELDS:
         setattr(c, name, float(getattr(g, name)))
+    c.yaw_law = YAW_LAWS.index(g.yaw_law)
     r = scene.reference
-    c.literal_speed = int(r.low_speed == "literal")
-    c.sigma, c.initial_heading = r.speed_scale, HEADINGS[r.initial_heading]
+    c.low_speed = LOW_SPEED.index(r.low_speed)
+    c.sigma, c.max_yaw_rate, c.initial_heading = r.speed_scale, r.max_yaw_rate, HEADINGS[r.initial_heading]
     c.period = scene.simulation.control_period
     links = [topo.neighbours(name) for name in topo.order]
     c.nf = len(topo.order)
@@ -160,6 +166,7 @@ def pack_loop(scene, compiled, fluid: bool) -> Packed:
     c.wv0[:], c.wamp[:], c.wperiod = current.velocity, current.amplitude, current.period
     c.theta_bar, c.theta_set = keep(np.zeros(c.nf)), keep(np.zeros(c.nf), np.int32)
     c.last = keep(np.zeros((c.nf, 2)))
+    c.target, c.target_set = keep(np.zeros(c.nf)), keep(np.zeros(c.nf), np.int32)
     c.previous, c.has_previous = keep(np.zeros((n, 7))), keep(np.zeros(n), np.int32)
     return Packed(c, keep)
 
