@@ -18,7 +18,8 @@ from formation_mj.plots import vessel_colours  # noqa: E402
 
 __all__ = ["write_report", "FOLLOWER_METRICS"]
 
-FOLLOWER_METRICS = ("settle_time_s", "final_position_error_m", "ultimate_bound_m", "peak_abs_tau1", "peak_abs_tau2")
+FOLLOWER_METRICS = ("settle_time_s", "final_position_error_m", "ultimate_bound_m", "peak_abs_tau1", "peak_abs_tau2",
+                    "peak_applied_abs_tau1", "peak_applied_abs_tau2", "saturated_s")
 
 
 def _cell(value) -> str:

@@ -128,8 +128,7 @@ def fleet_figures(quick: bool) -> dict:
     duration = 5.0 if quick else 20.0
     out = {}
     for n in FLEETS:
-        # the regularised yaw law: the literal one blows up a 300-vessel wedge at depth 8 (README)
-        data = fleet_scene(FleetSpec(vessels=n, duration=duration, yaw_law="regularized"), ROOT / "scenes")
+        data = fleet_scene(FleetSpec(vessels=n, duration=duration), ROOT / "scenes")  # the default yaw law
         scene = parse_scene(data, str(ROOT / "scenes" / f"generated_{n}.toml"))
         wall, result = closed_loop(scene, repeats=2 if n >= 100 else 3)
         steps = scene.simulation.control_steps * scene.simulation.substeps

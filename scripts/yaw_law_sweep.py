@@ -1,9 +1,11 @@
-"""The README's yaw-law table: the paper scene under each regularisation of (23).
+"""The first version's yaw-law table: the paper scene under each regularisation of (23).
 
     python scripts/yaw_law_sweep.py [--plant mujoco]
 
-Prints one Markdown row per (epsilon, M, G, sigma): formation settle time, final errors
-and peak inputs of both followers.
+The "bounded" law (all three regularisers 0: the "literal" law) on the first version's
+reference (low_speed = "regularized", its sigma in the table). Prints one Markdown row
+per (epsilon, M, G, sigma): formation settle time, final errors and peak inputs of both
+followers. The benchmark that compares the laws is scripts/yaw_law_benchmark.py.
 """
 
 from __future__ import annotations
@@ -29,8 +31,10 @@ def main() -> None:
     print("| ε | M | G | σ (m/s) | formation settle (s) | final error v1 / v2 (m) | peak τ1 / τ2, v1 | peak τ1 / τ2, v2 |")
     print("|---|---|---|---|---|---|---|---|")
     for eps, m, g, sigma in ROWS:
-        scene = load_scene(SCENE, (f"controller.epsilon={eps}", f"controller.psi_ratio_bound={m}",
-                                   f"controller.yaw_gain_bound={g}", f"reference.speed_scale_m_s={sigma}"))
+        law = "literal" if eps == m == g == 0 else "bounded"
+        scene = load_scene(SCENE, (f"controller.yaw_law='{law}'", f"controller.epsilon={eps}",
+                                   f"controller.psi_ratio_bound={m}", f"controller.yaw_gain_bound={g}",
+                                   "reference.low_speed='regularized'", f"reference.speed_scale_m_s={sigma}"))
         s = metrics.summarize(simulation.run(scene, args.plant))
         f1, f2 = s["followers"]["vessel1"], s["followers"]["vessel2"]
         settle = "never" if s["formation_settle_time_s"] is None else f"{s['formation_settle_time_s']:.2f}"

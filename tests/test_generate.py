@@ -93,14 +93,15 @@ def test_cli_writes_a_scene_that_loads_and_rejects_bad_options(tmp_path, capsys)
 @pytest.mark.skipif(resolve_engine("auto")[0] != "native", reason="a 100-vessel run needs the native engine")
 def test_the_shipped_100_vessel_wedge_forms_in_the_mujoco_plant():
     """scenes/fleet_wedge_100.toml (generate --vessels 100 --duration 100 --seed 1): all 99
-    followers end within 0.05 m of their slots and stay there."""
+    followers reach their slots within seconds and stay there through the turn (README:
+    4.3 s, final errors 3e-8 m)."""
     scene = load_scene(ROOT / "scenes" / "fleet_wedge_100.toml")
     assert len(scene.names) == 100
     result = simulation.run(scene, "mujoco")
     summary = metrics.summarize(result)
     assert not result.diverged and result.engine == "native"
-    assert summary["formation_settle_time_s"] is not None and summary["formation_settle_time_s"] < 90.0
-    assert max(f["final_position_error_m"] for f in summary["followers"].values()) < 0.05
+    assert summary["formation_settle_time_s"] is not None and summary["formation_settle_time_s"] < 20.0
+    assert max(f["final_position_error_m"] for f in summary["followers"].values()) < 1e-4
 
 
 def test_the_shipped_fleet_is_what_the_generator_writes(tmp_path):

@@ -35,7 +35,10 @@ def test_summary_and_trajectory_have_the_documented_fields(paper_run):
         assert key in summary
     assert set(summary["followers"]) == {"vessel1", "vessel2"}
     for follower in summary["followers"].values():
-        assert {"settle_time_s", "final_position_error_m", "peak_abs_tau1", "peak_abs_tau2"} <= set(follower)
+        assert {"settle_time_s", "final_position_error_m", "peak_abs_tau1", "peak_abs_tau2",
+                "peak_applied_abs_tau1", "peak_applied_abs_tau2", "saturated_s"} <= set(follower)
+    assert summary["yaw_law"] == "backstepping" and set(summary["yaw_law_parameters"]) == {
+        "sway_gain", "slope_scale", "target_bound", "target_filter"}
     k = len(traj["time"])
     assert k == 10001 and traj["time"][-1] == pytest.approx(100.0)
     assert traj["poses"].shape == (k, 3, 3) and traj["velocities"].shape == (k, 3, 3)
@@ -48,6 +51,20 @@ def test_summary_and_trajectory_have_the_documented_fields(paper_run):
     np.testing.assert_allclose(traj["formation_error"][:, 1], np.linalg.norm(p[:, 2] - slot2, axis=1), atol=1e-12)
     for png in ("paths.png", "errors.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_summary_reports_applied_peaks_beside_commanded_ones_under_limits():
+    """With actuator limits the commanded peak exceeds the limit; the applied one is the limit."""
+    def edit(d):
+        d["simulation"]["duration_s"] = 4.0
+        d["vessel_types"]["nonlinear"].update(surge_force_limit_n=5.0, yaw_moment_limit_nm=0.5)
+    summary = metrics.summarize(simulation.run(paper_scene(edit), "mujoco"))
+    v2, v1 = summary["followers"]["vessel2"], summary["followers"]["vessel1"]
+    m11, m33 = 1.317, 0.926
+    assert v2["peak_abs_tau1"] > 5.0 / m11 and v2["peak_applied_abs_tau1"] == pytest.approx(5.0 / m11)
+    assert v2["peak_abs_tau2"] > 0.5 / m33 and v2["peak_applied_abs_tau2"] == pytest.approx(0.5 / m33)
+    assert v2["peak_yaw_moment_nm"] == pytest.approx(0.5) and 0 < v2["saturated_s"] < 4.0
+    assert v1["peak_applied_abs_tau2"] == v1["peak_abs_tau2"] and v1["saturated_s"] == 0.0  # no limits
 
 
 @pytest.mark.parametrize("low_speed, key, values, ratio", [
