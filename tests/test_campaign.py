@@ -146,3 +146,32 @@ def test_bad_campaign_file_is_one_line_and_exit_2(campaign_file, tmp_path, capsy
 def test_shipped_campaigns_load():
     for path in sorted((ROOT / "scenes" / "campaigns").glob("*.toml")):
         assert len(load_campaign(path)) >= 1, path
+
+
+def test_a_campaign_axis_sweeps_the_yaw_law(tmp_path, capsys):
+    """One campaign compares yaw laws: each run's summary names the law it ran, and a bad
+    law name is a one-line campaign error before anything runs."""
+    path = tmp_path / "laws.toml"
+    path.write_text(f"""
+name = "laws"
+base = "{PAPER_SCENE}"
+plant = "model"
+
+[set]
+"simulation.duration_s" = 1.0
+
+[[grid]]
+name = "law"
+keys = ["controller.yaw_law"]
+values = ["literal", "bounded", "backstepping"]
+""")
+    out = tmp_path / "out"
+    assert main(["campaign", str(path), "--out", str(out), "--quiet"]) == 0
+    records = read_records(out)
+    assert [r["summary"]["yaw_law"] for _, r in sorted(records.items())] == ["literal", "bounded", "backstepping"]
+    assert [r["parameters"]["law"] for _, r in sorted(records.items())] == ["literal", "bounded", "backstepping"]
+    path.write_text(path.read_text().replace('"bounded"', '"gentle"'))
+    capsys.readouterr()
+    assert main(["campaign", str(path), "--out", str(tmp_path / "bad"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "controller.yaw_law" in err[0] and "gentle" in err[0]

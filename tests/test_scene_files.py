@@ -8,6 +8,7 @@ to ``tmp_path``. No simulation runs: a bad scene fails while loading.
 from __future__ import annotations
 
 import copy
+import math
 import re
 import tomllib
 from pathlib import Path
@@ -193,6 +194,14 @@ CASES = [
     # other values out of range
     ("zero-gain", set_("controller.k1", 0.0), "controller.k1", "must be positive, got 0.0"),
     ("negative-epsilon", set_("controller.epsilon", -1e-5), "controller.epsilon", "must be >= 0"),
+    ("bad-yaw-law", set_("controller.yaw_law", "gentle"), "controller.yaw_law", "must be one of 'literal'"),
+    ("yaw-law-not-a-string", set_("controller.yaw_law", 2), "controller.yaw_law", "string"),
+    ("zero-target-filter", set_("controller.target_filter_s", 0.0), "controller.target_filter_s",
+     "must be positive, got 0.0"),
+    ("negative-slope-scale", set_("controller.slope_scale", -0.05), "controller.slope_scale", "must be positive"),
+    ("infinite-target-bound", set_("controller.target_bound", math.inf), "controller.target_bound", "finite"),
+    ("zero-max-yaw-rate", set_("reference.max_yaw_rate_rad_s", 0.0), "reference.max_yaw_rate_rad_s",
+     "must be positive"),
     ("bad-low-speed", set_("reference.low_speed", "clamped"), "reference.low_speed", "'clamped'"),
     ("bad-initial-heading", set_("reference.initial_heading", "north"), "reference.initial_heading", "'north'"),
     ("negative-speed-scale", set_("reference.speed_scale_m_s", -0.02), "reference.speed_scale_m_s",
