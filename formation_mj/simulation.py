@@ -12,6 +12,7 @@ import numpy as np
 from formation_mj.controller import ControllerSingularity, singularity_message
 from formation_mj.disturbances import DisturbanceField
 from formation_mj.leader import LeaderAutopilot
+from formation_mj.native import header
 from formation_mj.network import NetworkController
 from formation_mj.plants.base import Plant, PlantDiverged
 from formation_mj.reference import SPEED_SINGULARITY, ReferenceSingularity
@@ -22,15 +23,10 @@ __all__ = ["Trajectory", "RunResult", "network_controller", "make_plant", "run",
 PLANTS = ("mujoco", "mujoco-fluid", "model")
 
 
-class NativeStatus(enum.IntEnum):
-    """What fleet.c's fm_run returns (its FM_* enum)."""
-
-    OK = 0
-    WARNING = 1  # MuJoCo raised a warning
-    NONFINITE = 2  # non-finite or huge MuJoCo state
-    BAD_INPUT = 3  # non-finite control input
-    YAW_SINGULAR = 4  # literal (23) with z3 == 0
-    SPEED_SINGULAR = 5  # literal (12) with vx_bar == 0
+# What fleet.c's fm_run returns: OK, WARNING (MuJoCo raised a warning), NONFINITE (non-finite
+# or huge MuJoCo state), BAD_INPUT (non-finite control input), YAW_SINGULAR (literal (23) with
+# z3 == 0), SPEED_SINGULAR (literal (12) with vx_bar == 0); the codes are fleet.h's FM_STATUS.
+NativeStatus = enum.IntEnum("NativeStatus", header.codes("FM_STATUS"))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -192,7 +192,8 @@ def ctypes_timer():
 
 
 def test_the_ctypes_mirrors_match_the_c_structs():
-    """load() checks sizes and last-field offsets; a mirror missing a field fails the check."""
+    """load() checks every field's name and offset and each size; a mirror that lost a field
+    or has two fields of one type swapped (same offsets) fails the check."""
     import ctypes
 
     from formation_mj.native import structs
@@ -203,13 +204,21 @@ def test_the_ctypes_mirrors_match_the_c_structs():
     class Short(ctypes.Structure):  # a mirror that lost its first field
         _fields_ = structs.Record._fields_[1:]
 
-    original = structs.Record
-    structs.Record = Short
-    try:
-        with pytest.raises(native.NativeUnavailable, match="fm_record"):
-            structs.check_layout(lib)
-    finally:
-        structs.Record = original
+    fields = list(structs.Loop._fields_)
+    k2, k3 = (next(i for i, f in enumerate(fields) if f[0] == name) for name in ("k2", "k3"))
+    fields[k2], fields[k3] = fields[k3], fields[k2]
+
+    class Swapped(ctypes.Structure):  # k2 and k3 swapped: the same size and offsets
+        _fields_ = fields
+
+    for name, mirror in (("Record", Short), ("Loop", Swapped)):
+        original = getattr(structs, name)
+        setattr(structs, name, mirror)
+        try:
+            with pytest.raises(native.NativeUnavailable, match="fm_record|fm_loop"):
+                structs.check_layout(lib)
+        finally:
+            setattr(structs, name, original)
 
 
 def test_an_unwritable_cache_is_reported_and_auto_falls_back(monkeypatch, tmp_path):

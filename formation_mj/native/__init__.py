@@ -25,11 +25,10 @@ import tempfile
 import threading
 from pathlib import Path
 
-import mujoco
-
 __all__ = ["NativeUnavailable", "load", "mujoco_library", "timers_off", "SOURCE"]
 
 SOURCE = Path(__file__).with_name("fleet.c")
+HEADER = Path(__file__).with_name("fleet.h")  # the structs and codes shared with Python (native.header)
 # no FMA contraction and no fast-math: the same rounding as numpy's double arithmetic
 FLAGS = ("-O2", "-std=gnu11", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
 
@@ -46,12 +45,16 @@ def _cache_dir() -> Path:
 
 
 def _include_dir() -> Path:
+    import mujoco
+
     return Path(mujoco.__file__).parent / "include"
 
 
 @functools.cache
 def mujoco_library() -> ctypes.CDLL:
     """The libmujoco the Python bindings loaded (same file, so the same callback globals)."""
+    import mujoco
+
     candidates = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*")) + sorted(
         Path(mujoco.__file__).parent.glob("libmujoco*.dylib")
     )
@@ -71,7 +74,7 @@ def _build(target: Path) -> None:
         raise NativeUnavailable(f"cannot write the build cache {target.parent}: {exc.strerror}") from None
     with scratch as tmp:
         out = Path(tmp) / target.name
-        cmd = [compiler, *FLAGS, f"-I{_include_dir()}", str(SOURCE), "-o", str(out), "-lm"]
+        cmd = [compiler, *FLAGS, f"-I{_include_dir()}", f"-I{SOURCE.parent}", str(SOURCE), "-o", str(out), "-lm"]
         try:
             done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
         except (OSError, subprocess.TimeoutExpired) as exc:
@@ -91,10 +94,13 @@ def load() -> ctypes.CDLL:
     if os.environ.get("FORMATION_MJ_NATIVE", "1") == "0":
         raise NativeUnavailable("disabled by FORMATION_MJ_NATIVE=0")
     key = hashlib.sha256()
-    try:
-        key.update(SOURCE.read_bytes())
-    except OSError as exc:
-        raise NativeUnavailable(f"cannot read {SOURCE}: {exc.strerror}") from None
+    for path in (SOURCE, HEADER):
+        try:
+            key.update(path.read_bytes())
+        except OSError as exc:
+            raise NativeUnavailable(f"cannot read {path}: {exc.strerror}") from None
+    import mujoco
+
     key.update(" ".join(FLAGS).encode())
     key.update(mujoco.__version__.encode())
     key.update(str(_include_dir()).encode())
@@ -112,7 +118,9 @@ def load() -> ctypes.CDLL:
     lib.fm_run.restype = ctypes.c_int
     lib.fm_run.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 3
     lib.fm_layout.restype = ctypes.c_long
-    lib.fm_layout.argtypes = [ctypes.c_int]
+    lib.fm_layout.argtypes = [ctypes.c_int, ctypes.c_int]
+    lib.fm_layout_name.restype = ctypes.c_char_p
+    lib.fm_layout_name.argtypes = [ctypes.c_int, ctypes.c_int]
     from formation_mj.native.structs import check_layout
 
     check_layout(lib)

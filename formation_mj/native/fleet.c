@@ -14,16 +14,13 @@
 #include <mujoco/mjdata.h>
 #include <mujoco/mjmodel.h>
 
+#include "fleet.h"  // the structs and codes shared with Python
+
 #define FM_MAX_PLANTS 256
 
 // ---------------------------------------------------------------------------------------
 // vessel.py: the paper's (f_x, f_y, f_omega) and their Jacobian
 
-typedef struct {
-  const double* m;      // (n, 3) m11, m22, m33
-  const double* d;      // (n, 3) d11, d22, d33
-  const double* alpha;  // (n, 3) damping exponents
-} fm_coeffs;
 
 static double sgn(double x) { return (x > 0) - (x < 0); }
 
@@ -55,26 +52,6 @@ static void body_acceleration_jacobian(const fm_coeffs* c, int i, const double v
 // ---------------------------------------------------------------------------------------
 // plants/mujoco_plant.py: the passive-force callback
 
-typedef struct {
-  int n;
-  const int* qadr;      // (n, 3) qpos addresses of x, y, yaw
-  const int* dadr;      // (n, 3) dof addresses
-  const double* mass;   // (n, 3) body (m, m, izz) of the compiled model
-  fm_coeffs plant;      // the simulated models
-  int fluid;            // 1: MuJoCo's fluid model does the hydrodynamics, add disturbances only
-  // disturbances.DisturbanceField: constant + sinusoids + steps/gusts, body frame
-  const double* dconst;  // (n, 3)
-  int nterm;
-  const int* tindex;     // (nterm, 2) vessel, axis
-  const double* tamp;    // (nterm,)
-  const double* tomega;
-  const double* tphase;
-  int npulse;
-  const double* pulse;   // (npulse, 5) vessel, axis, amplitude, start, length (0: step)
-  // current.Current: V0 + G p + A sin(2 pi t / T)
-  int current;
-  double cv0[2], cg[4], camp[2], cperiod;
-} fm_forces;
 
 // Written under Python's GIL, read by fm_passive without it (ctypes releases the GIL in
 // fm_run): an entry's forces are stored before its data pointer is published, atomically.
@@ -183,69 +160,7 @@ void fm_set_fallback(mjfGeneric f) { fallback = f; }
 // ---------------------------------------------------------------------------------------
 // The network's controller (network.NetworkController with a perfect network)
 
-typedef struct {
-  int n, leader;
-  fm_coeffs nominal;
-  // leader.LeaderSchedule and LeaderAutopilot
-  int nseg;
-  const double* seg;  // (nseg, 3) duration, surge speed, yaw rate
-  double transition, start_speed, start_yaw_rate, autopilot_gain;
-  // controller.Gains and reference.ReferenceOptions
-  double lambda1, lambda2, lambda3, k1, k2, k3, epsilon, psi_ratio_bound, yaw_gain_bound;
-  double sway_gain, slope_scale, target_bound, target_filter;
-  int yaw_law;    // controller.YAW_LAWS: 0 literal, 1 bounded, 2 backstepping
-  int low_speed;  // reference.LOW_SPEED: 0 literal, 1 regularized, 2 bounded
-  double sigma, max_yaw_rate;
-  int initial_heading;  // 0 neighbours, 1 own, 2 motion
-  double period;        // control period, s
-  // topology: followers in breadth-first order and their links
-  int nf;
-  const int* order;       // (nf,) vessel index of each follower
-  const int* link_start;  // (nf + 1,)
-  const int* neighbour;   // (nlinks,) vessel index
-  const double* weight;   // (nlinks,)
-  const double* offset;   // (nlinks, 2)
-  // MuJoCo
-  const int* qadr;
-  const int* dadr;
-  const int* aadr;     // (n, 2) actuator ids
-  const double* gear;  // (n, 2) nominal m11, m33
-  int substeps;
-  double step;  // physics step, s
-  int wind;     // mujoco-fluid with a current: MuJoCo's wind, held over each control period
-  double wv0[2], wamp[2], wperiod;
-  // controller state
-  double* theta_bar;  // (nf,)
-  int* theta_set;     // (nf,)
-  double* last;       // (nf, 2) omega_bar, omega_bar_dot of the last update
-  double* target;     // (nf,) alpha_f of the backstepping law
-  int* target_set;    // (nf,)
-  int leader_set;
-  double leader_heading0;
-  double* previous;   // (n, 7) last instant's messages
-  int* has_previous;  // (n,)
-  long physics_steps;  // taken so far
-} fm_loop;
 
-typedef struct {
-  double* poses;       // (K, n, 3)
-  double* velocities;  // (K, n, 3)
-  double* inputs;      // (K, n, 2)
-  double* z;           // (K, nf, 3)
-  double* errors;      // (K, nf, 3)
-  double* references;  // (K, nf, 3)
-  double* psi;         // (K, nf)
-  unsigned char* low_speed;  // (K, nf)
-} fm_record;
-
-enum {
-  FM_OK = 0,
-  FM_WARNING = 1,        // MuJoCo raised a warning
-  FM_NONFINITE = 2,      // non-finite MuJoCo state
-  FM_BAD_INPUT = 3,      // non-finite control input
-  FM_YAW_SINGULAR = 4,   // literal (23) with z3 == 0; detail = Psi * z2
-  FM_SPEED_SINGULAR = 5  // literal (12) with vx_bar == 0
-};
 
 // leader._smootherstep
 static void smootherstep(double x, double out[3]) {
@@ -327,7 +242,7 @@ static int feasible_motion(const fm_loop* c, int i, double heading, const double
   double sway = vy ? -d22 * power(vy, a22) * copysign(1.0, vy) / m[1] : 0.0;  // VesselModel.sway_damping
   double slope = -d22 * a22 * power(vy, a22 - 1.0) / m[1];                 // .sway_damping_slope
   double numerator = sway - ay, vx_dot, vy_dot;
-  if (c->low_speed == 2) {
+  if (c->low_speed == FM_SPEED_bounded) {
     double n = k * numerator, fade = exp(-vx * vx / sigma2), w2 = c->max_yaw_rate * c->max_yaw_rate;
     double den = vx * vx + sigma2 * fade + n * n / w2;
     *omega = n * vx / den;
@@ -337,7 +252,7 @@ static int feasible_motion(const fm_loop* c, int i, double heading, const double
     double den_dot = 2.0 * vx * vx_dot * (1.0 - fade) + 2.0 * n * n_dot / w2;
     *omega_dot = ((n_dot * vx + n * vx_dot) * den - n * vx * den_dot) / (den * den);
   } else {
-    if (c->low_speed == 0) {
+    if (c->low_speed == FM_SPEED_literal) {
       if (vx == 0.0) return FM_SPEED_SINGULAR;
       gain = 1.0 / vx, gain_slope = -1.0 / (vx * vx), *active = 0;
     } else {
@@ -376,8 +291,8 @@ static int follower(fm_loop* c, int f, const double* q, const double* v, const d
   }
   if (!c->theta_set[f]) {  // ReferenceGenerator._initial_heading
     double th = heading;
-    int chosen = c->initial_heading == 1;
-    if (c->initial_heading == 2) {
+    int chosen = c->initial_heading == FM_HEADING_own;
+    if (c->initial_heading == FM_HEADING_motion) {
       if (hypot(vel[0], vel[1]) > c->sigma) th = lift(atan2(vel[1], vel[0]), heading), chosen = 1;
       else if (hypot(acc[0], acc[1]) > 1e-9) th = lift(atan2(acc[1], acc[0]), heading), chosen = 1;
     }
@@ -412,7 +327,7 @@ static int follower(fm_loop* c, int f, const double* q, const double* v, const d
   double psi = w * vx + se * a - ce * b + g[1] + fv[1];
   double drift[2] = {w * vy + ce * a + se * b - g[0] - fv[0], wbd - c->lambda3 * (w - wb) - fv[2]};
   double u2;
-  if (c->yaw_law == 2) {  // controller.yaw_target and the filter of FollowerController.step
+  if (c->yaw_law == FM_YAW_backstepping) {  // controller.yaw_target and the filter of FollowerController.step
     const double* mi = c->nominal.m + 3 * i;
     double slope_b = (1.0 - mi[0] / mi[1]) * vx, psi0 = psi - slope_b * z[2], A = c->target_bound;
     double x = slope_b * (psi0 + c->sway_gain * z[1]) / ((slope_b * slope_b + c->slope_scale * c->slope_scale) * A);
@@ -423,7 +338,7 @@ static int follower(fm_loop* c, int f, const double* q, const double* v, const d
     c->target[f] = target + c->period * rate;
   } else {  // controller.FollowerController.yaw_feedback
     double cross = psi * z[1], den = z[2] * z[2];
-    if (c->yaw_law == 1) {
+    if (c->yaw_law == FM_YAW_bounded) {
       den += c->epsilon * c->epsilon;
       if (c->psi_ratio_bound) den += (psi / c->psi_ratio_bound) * (psi / c->psi_ratio_bound);
       if (c->yaw_gain_bound) den += c->k2 * fabs(cross) / c->yaw_gain_bound;
@@ -544,16 +459,46 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
   return FM_OK;
 }
 
-// Struct sizes and the offset of each struct's last field, for native/structs.py to check
-// its ctypes mirrors against (a mismatch would corrupt memory silently).
-long fm_layout(int which) {
+// The layout of the structs of fleet.h, for native/structs.py to check its ctypes mirrors
+// against (a mismatch would corrupt memory silently): which = 0 fm_coeffs, 1 fm_forces,
+// 2 fm_loop, 3 fm_record; field >= 0: that field's offset, -1: the size, -2: the number
+// of fields.
+#define FM_OFFSETS(type, LIST)                                 \
+  {                                                            \
+    static const long offsets[] = {LIST(FM_OFFSET_##type)};    \
+    long count = sizeof(offsets) / sizeof(offsets[0]);         \
+    if (field == -1) return sizeof(type);                      \
+    if (field == -2) return count;                             \
+    return field >= 0 && field < count ? offsets[field] : -1;  \
+  }
+#define FM_OFFSET_fm_coeffs(kind, name) offsetof(fm_coeffs, name),
+#define FM_OFFSET_fm_forces(kind, name) offsetof(fm_forces, name),
+#define FM_OFFSET_fm_loop(kind, name) offsetof(fm_loop, name),
+#define FM_OFFSET_fm_record(kind, name) offsetof(fm_record, name),
+#define FM_NAMES(LIST)                                             \
+  {                                                                \
+    static const char* names[] = {LIST(FM_NAME_OF)};               \
+    long count = sizeof(names) / sizeof(names[0]);                 \
+    return field >= 0 && field < count ? names[field] : (char*)0;  \
+  }
+#define FM_NAME_OF(kind, name) #name,
+// The name of field `field` of struct `which`, NULL past the last.
+const char* fm_layout_name(int which, int field) {
   switch (which) {
-    case 0: return sizeof(fm_forces);
-    case 1: return offsetof(fm_forces, cperiod);
-    case 2: return sizeof(fm_loop);
-    case 3: return offsetof(fm_loop, physics_steps);
-    case 4: return sizeof(fm_record);
-    case 5: return offsetof(fm_record, low_speed);
+    case 0: FM_NAMES(FM_COEFFS_FIELDS)
+    case 1: FM_NAMES(FM_FORCES_FIELDS)
+    case 2: FM_NAMES(FM_LOOP_FIELDS)
+    case 3: FM_NAMES(FM_RECORD_FIELDS)
+    default: return (char*)0;
+  }
+}
+
+long fm_layout(int which, int field) {
+  switch (which) {
+    case 0: FM_OFFSETS(fm_coeffs, FM_COEFFS_FIELDS)
+    case 1: FM_OFFSETS(fm_forces, FM_FORCES_FIELDS)
+    case 2: FM_OFFSETS(fm_loop, FM_LOOP_FIELDS)
+    case 3: FM_OFFSETS(fm_record, FM_RECORD_FIELDS)
     default: return -1;
   }
 }

@@ -1,4 +1,4 @@
-"""ctypes mirrors of ``fleet.c``'s structs, filled from a scene's Python objects.
+"""ctypes mirrors of ``fleet.h``'s structs, built from its field lists, filled from a scene.
 
 Each ``pack_*`` returns the struct together with the numpy arrays it points into; keep the
 pair alive for as long as C may read the struct (``Packed`` does).
@@ -15,66 +15,60 @@ import numpy as np
 from formation_mj.controller import YAW_LAWS
 from formation_mj.current import Current
 from formation_mj.disturbances import DisturbanceField
+from formation_mj.native import header
 from formation_mj.reference import LOW_SPEED
 from formation_mj.vessel import VesselModel, coefficients
 
-__all__ = ["Forces", "Loop", "Record", "Packed", "pack_forces", "pack_loop", "pack_record", "check_layout",
-           "HEADINGS"]
+__all__ = ["Coeffs", "Forces", "Loop", "Record", "Packed", "pack_forces", "pack_loop", "pack_record",
+           "check_layout", "HEADINGS", "YAW_LAW_CODES", "LOW_SPEED_CODES", "GAIN_FIELDS"]
 
-HEADINGS = {"neighbours": 0, "own": 1, "motion": 2}  # ReferenceOptions.initial_heading
-GAIN_FIELDS = ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3", "epsilon", "psi_ratio_bound", "yaw_gain_bound",
-               "sway_gain", "slope_scale", "target_bound", "target_filter")  # fleet.c's order
-
-
-class Coeffs(ctypes.Structure):
-    _fields_ = [("m", c_void_p), ("d", c_void_p), ("alpha", c_void_p)]
+_KINDS = {"INT": c_int, "LONG": c_long, "DOUBLE": c_double, "DOUBLE2": c_double * 2, "DOUBLE4": c_double * 4,
+          "IN_INT": c_void_p, "IN_DOUBLE": c_void_p, "OUT_INT": c_void_p, "OUT_DOUBLE": c_void_p,
+          "OUT_BYTE": c_void_p}
 
 
-class Forces(ctypes.Structure):
-    _fields_ = [
-        ("n", c_int), ("qadr", c_void_p), ("dadr", c_void_p), ("mass", c_void_p), ("plant", Coeffs),
-        ("fluid", c_int), ("dconst", c_void_p), ("nterm", c_int), ("tindex", c_void_p), ("tamp", c_void_p),
-        ("tomega", c_void_p), ("tphase", c_void_p), ("npulse", c_int), ("pulse", c_void_p),
-        ("current", c_int), ("cv0", c_double * 2), ("cg", c_double * 4), ("camp", c_double * 2),
-        ("cperiod", c_double),
-    ]
+def _mirror(name: str, fields: str) -> type[ctypes.Structure]:
+    """The ctypes Structure of one fleet.h field list."""
+    members = [(field, Coeffs if kind == "COEFFS" else _KINDS[kind]) for kind, field in header.fields(fields)]
+    return type(name, (ctypes.Structure,), {"_fields_": members})
 
 
-class Loop(ctypes.Structure):
-    _fields_ = [
-        ("n", c_int), ("leader", c_int), ("nominal", Coeffs),
-        ("nseg", c_int), ("seg", c_void_p), ("transition", c_double), ("start_speed", c_double),
-        ("start_yaw_rate", c_double), ("autopilot_gain", c_double),
-        *((name, c_double) for name in GAIN_FIELDS),
-        ("yaw_law", c_int), ("low_speed", c_int), ("sigma", c_double), ("max_yaw_rate", c_double),
-        ("initial_heading", c_int), ("period", c_double),
-        ("nf", c_int), ("order", c_void_p), ("link_start", c_void_p), ("neighbour", c_void_p),
-        ("weight", c_void_p), ("offset", c_void_p),
-        ("qadr", c_void_p), ("dadr", c_void_p), ("aadr", c_void_p), ("gear", c_void_p),
-        ("substeps", c_int), ("step", c_double),
-        ("wind", c_int), ("wv0", c_double * 2), ("wamp", c_double * 2), ("wperiod", c_double),
-        ("theta_bar", c_void_p), ("theta_set", c_void_p), ("last", c_void_p), ("target", c_void_p),
-        ("target_set", c_void_p),
-        ("leader_set", c_int), ("leader_heading0", c_double),
-        ("previous", c_void_p), ("has_previous", c_void_p), ("physics_steps", c_long),
-    ]
+Coeffs = _mirror("Coeffs", "FM_COEFFS_FIELDS")
+Forces = _mirror("Forces", "FM_FORCES_FIELDS")
+Loop = _mirror("Loop", "FM_LOOP_FIELDS")
+Record = _mirror("Record", "FM_RECORD_FIELDS")
+GAIN_FIELDS = tuple(name for _, name in header.fields("FM_GAIN_FIELDS"))  # controller.Gains fields C reads
 
 
-class Record(ctypes.Structure):
-    _fields_ = [(name, c_void_p) for name in
-                ("poses", "velocities", "inputs", "z", "errors", "references", "psi", "low_speed")]
+def _coded(names: tuple[str, ...], codes: str) -> dict[str, int]:
+    """fleet.h's codes for Python's names; raises if the two lists name different things."""
+    table = header.codes(codes)
+    if set(table) != set(names):
+        raise RuntimeError(f"fleet.h's {codes} {sorted(table)} and Python's {sorted(names)} differ")
+    return table
+
+
+YAW_LAW_CODES = _coded(YAW_LAWS, "FM_YAW_LAWS")
+LOW_SPEED_CODES = _coded(LOW_SPEED, "FM_LOW_SPEED")
+HEADINGS = _coded(("neighbours", "own", "motion"), "FM_HEADINGS")  # ReferenceOptions.initial_heading
 
 
 def check_layout(lib) -> None:
-    """Compare these mirrors with fleet.c's structs (size and last field); raises NativeUnavailable."""
+    """Compare every field name, offset and size of these mirrors with the compiled library's
+    structs (a stale library or a mirror out of step would corrupt memory silently); raises
+    NativeUnavailable."""
     from formation_mj.native import NativeUnavailable
 
-    mirrors = (("fm_forces", Forces, "cperiod"), ("fm_loop", Loop, "physics_steps"), ("fm_record", Record, "low_speed"))
-    for k, (name, struct, last) in enumerate(mirrors):
-        ours = (ctypes.sizeof(struct), getattr(struct, last).offset)
-        theirs = (lib.fm_layout(2 * k), lib.fm_layout(2 * k + 1))
-        if ours != theirs:
-            raise NativeUnavailable(f"fleet.c's {name} (size, offset of {last}) is {theirs}, structs.py's mirror {ours}")
+    for which, (c_name, struct) in enumerate(zip(("fm_coeffs", "fm_forces", "fm_loop", "fm_record"),
+                                                 (Coeffs, Forces, Loop, Record))):
+        count = lib.fm_layout(which, -2)
+        theirs = [(lib.fm_layout_name(which, k).decode(), lib.fm_layout(which, k)) for k in range(count)]
+        ours = [(name, getattr(struct, name).offset) for name, _ in struct._fields_]
+        if ours != theirs or ctypes.sizeof(struct) != lib.fm_layout(which, -1):
+            first = next((f"{a} against {b}" for a, b in zip(theirs, ours) if a != b),
+                         f"{len(theirs)} fields against {len(ours)}, size {lib.fm_layout(which, -1)} against "
+                         f"{ctypes.sizeof(struct)}")
+            raise NativeUnavailable(f"fleet.c's {c_name} (field, offset) differs from its mirror's: {first}")
 
 
 @dataclasses.dataclass
@@ -144,9 +138,9 @@ def pack_loop(scene, compiled, fluid: bool) -> Packed:
     g = scene.gains
     for name in GAIN_FIELDS:
         setattr(c, name, float(getattr(g, name)))
-    c.yaw_law = YAW_LAWS.index(g.yaw_law)
+    c.yaw_law = YAW_LAW_CODES[g.yaw_law]
     r = scene.reference
-    c.low_speed = LOW_SPEED.index(r.low_speed)
+    c.low_speed = LOW_SPEED_CODES[r.low_speed]
     c.sigma, c.max_yaw_rate, c.initial_heading = r.speed_scale, r.max_yaw_rate, HEADINGS[r.initial_heading]
     c.period = scene.simulation.control_period
     links = [topo.neighbours(name) for name in topo.order]

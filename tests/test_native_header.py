@@ -1,0 +1,35 @@
+"""fleet.h, the one declaration of what C and Python share, as Python reads it (no compiler needed)."""
+
+import dataclasses
+
+from formation_mj.controller import YAW_LAWS, Gains
+from formation_mj.native import header, structs
+from formation_mj.reference import LOW_SPEED
+from formation_mj.simulation import NativeStatus
+
+
+def test_nested_lists_expand_in_place():
+    loop = [name for _, name in header.fields("FM_LOOP_FIELDS")]
+    gains = [name for _, name in header.fields("FM_GAIN_FIELDS")]
+    start = loop.index("lambda1")
+    assert loop[start:start + len(gains)] == gains
+    assert loop[:3] == ["n", "leader", "nominal"] and loop[-1] == "physics_steps"
+    assert ("COEFFS", "nominal") in header.fields("FM_LOOP_FIELDS")
+
+
+def test_every_gain_c_reads_is_a_field_of_gains():
+    assert set(structs.GAIN_FIELDS) <= {f.name for f in dataclasses.fields(Gains)}
+    assert "yaw_law" not in structs.GAIN_FIELDS  # a code, passed as FM_YAW_LAWS
+
+
+def test_codes_name_what_python_names():
+    assert dict(NativeStatus.__members__) == {name: NativeStatus(value) for name, value in header.codes("FM_STATUS").items()}
+    assert NativeStatus.OK == 0 and NativeStatus.SPEED_SINGULAR == 5
+    assert set(structs.YAW_LAW_CODES) == set(YAW_LAWS) and set(structs.LOW_SPEED_CODES) == set(LOW_SPEED)
+    assert sorted(structs.YAW_LAW_CODES.values()) == list(range(len(YAW_LAWS)))
+
+
+def test_the_mirrors_are_the_header_lists():
+    for mirror, list_name in ((structs.Loop, "FM_LOOP_FIELDS"), (structs.Record, "FM_RECORD_FIELDS"),
+                              (structs.Forces, "FM_FORCES_FIELDS"), (structs.Coeffs, "FM_COEFFS_FIELDS")):
+        assert [name for name, _ in mirror._fields_] == [name for _, name in header.fields(list_name)]
