@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import os
+import shutil
 import tomllib
 from pathlib import Path
 
@@ -17,6 +19,10 @@ from formation_mj.scene import Scene, parse_scene
 from formation_mj.vessel import derivative
 
 ROOT = Path(__file__).resolve().parents[1]
+# Where a C compiler exists the native engine must build: a fleet.c that does not compile
+# fails the native tests instead of skipping them (and auto would silently run Python).
+HAS_COMPILER = bool(os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")) and \
+    os.environ.get("FORMATION_MJ_NATIVE", "1") != "0"
 PAPER_SCENE = ROOT / "scenes" / "paper_triangle.toml"
 
 

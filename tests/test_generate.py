@@ -10,10 +10,9 @@ import pytest
 from formation_mj import metrics, simulation
 from formation_mj.cli import main
 from formation_mj.generate import FORMATIONS, TOPOLOGIES, FleetSpec, fleet_scene, links, slots
-from formation_mj.plants.mujoco_plant import resolve_engine
 from formation_mj.scene import load_scene, parse_scene
 from formation_mj.vessel import ParameterError
-from helpers import ROOT
+from helpers import HAS_COMPILER, ROOT
 
 
 @pytest.mark.parametrize("formation", FORMATIONS)
@@ -90,7 +89,7 @@ def test_cli_writes_a_scene_that_loads_and_rejects_bad_options(tmp_path, capsys)
     assert not (tmp_path / "x.toml").exists()
 
 
-@pytest.mark.skipif(resolve_engine("auto")[0] != "native", reason="a 100-vessel run needs the native engine")
+@pytest.mark.skipif(not HAS_COMPILER, reason="a 100-vessel run needs the native engine")
 def test_the_shipped_100_vessel_wedge_forms_in_the_mujoco_plant():
     """scenes/fleet_wedge_100.toml (generate --vessels 100 --duration 100 --seed 1): all 99
     followers reach their slots within seconds and stay there through the turn (README:

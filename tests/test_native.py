@@ -16,9 +16,13 @@ import pytest
 from formation_mj import metrics, native, simulation
 from formation_mj.plants.mujoco_plant import MujocoPlant, resolve_engine
 from formation_mj.scene import SceneError
-from helpers import paper_scene
+from helpers import HAS_COMPILER, paper_scene
 
-pytestmark = pytest.mark.skipif(resolve_engine("auto")[0] != "native", reason="no C compiler: native engine unavailable")
+pytestmark = pytest.mark.skipif(not HAS_COMPILER, reason="no C compiler: native engine unavailable")
+
+
+def test_the_native_engine_builds_where_a_compiler_exists():
+    assert resolve_engine("auto") == ("native", "")
 
 FIELDS = ("poses", "velocities", "inputs", "z", "errors", "references", "psi")
 

@@ -119,12 +119,27 @@ def load() -> ctypes.CDLL:
     lib.fm_run.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 3
     lib.fm_layout.restype = ctypes.c_long
     lib.fm_layout.argtypes = [ctypes.c_int, ctypes.c_int]
+    _declare_probes(lib)
     lib.fm_layout_name.restype = ctypes.c_char_p
     lib.fm_layout_name.argtypes = [ctypes.c_int, ctypes.c_int]
     from formation_mj.native.structs import check_layout
 
     check_layout(lib)
     return lib
+
+
+def _declare_probes(lib: ctypes.CDLL) -> None:
+    """Signatures of fleet.c's fm_probe_* functions (tests/test_native_properties.py)."""
+    p, i, d = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+    signatures = {
+        "fm_probe_body_acceleration": (None, [p, i, p, p]), "fm_probe_jacobian": (None, [p, i, p, p]),
+        "fm_probe_disturbance": (None, [p, d, p]), "fm_probe_targets": (None, [p, d, p]),
+        "fm_probe_broadcast": (None, [p, i, d, p, p, p]), "fm_probe_feasible_motion": (i, [p, i, d, p, p, p, p]),
+        "fm_probe_network_step": (i, [p, d] + [p] * 8),
+    }
+    for name, (restype, argtypes) in signatures.items():
+        function = getattr(lib, name)
+        function.restype, function.argtypes = restype, argtypes
 
 
 _timer_lock = threading.Lock()

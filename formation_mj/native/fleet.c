@@ -502,3 +502,39 @@ long fm_layout(int which, int field) {
     default: return -1;
   }
 }
+
+// ---------------------------------------------------------------------------------------
+// Probes: the internal functions above, exported so that tests/test_native_properties.py
+// can compare each with its Python reference on random inputs (as mujoco's rollout test
+// compares its fast path with a plain loop). Nothing else calls them.
+
+void fm_probe_body_acceleration(const fm_coeffs* c, int i, const double v[3], double out[3]) {
+  body_acceleration(c, i, v, out);
+}
+
+void fm_probe_jacobian(const fm_coeffs* c, int i, const double v[3], double J[9]) {
+  body_acceleration_jacobian(c, i, v, J);
+}
+
+void fm_probe_disturbance(const fm_forces* f, double t, double* out) { disturbance(f, t, out); }
+
+void fm_probe_targets(const fm_loop* c, double t, double out[5]) { targets(c, t, out); }
+
+void fm_probe_broadcast(const fm_loop* c, int i, double heading, const double v[3], const double tau[2],
+                        double msg[7]) {
+  broadcast(c, i, heading, v, tau, msg);
+}
+
+// out: vx_bar, vy_bar, omega_bar, vx_bar_dot, vy_bar_dot, omega_bar_dot, active; returns a status
+int fm_probe_feasible_motion(const fm_loop* c, int i, double heading, const double vel[2], const double acc[2],
+                             const double jerk[2], double out[7]) {
+  int active = 0;
+  int status = feasible_motion(c, i, heading, vel, acc, jerk, out, out + 2, out + 3, out + 5, &active);
+  out[6] = active;
+  return status;
+}
+
+int fm_probe_network_step(fm_loop* c, double t, const double* q, const double* v, double* tau, double* z,
+                          double* err, double* psi, unsigned char* low, double* detail) {
+  return network_step(c, t, q, v, tau, z, err, psi, low, detail);
+}
