@@ -10,8 +10,10 @@ instant; before any exists, the neighbour's zero-input message is used.
 ``NetworkFaults`` degrade the sensors and the radio: Gaussian noise on each measured
 relative position and on each received broadcast velocity, a delay of whole control
 periods, and independent loss of each message on each link, after which the follower
-holds the last message it received on that link. All draws come from one generator
-seeded by the scene, in a fixed order, so a run is reproducible.
+holds the last message it received on that link. Every draw is a pure function of the
+scene's seed, the control instant, the link (its index in ``Topology.order``'s links) and
+what it is for (``formation_mj.draws``; the native engine draws the same numbers), so a
+run is reproducible and the same on either engine.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from collections import deque
 
 import numpy as np
 
+from formation_mj import draws
 from formation_mj.broadcast import Broadcast, make_broadcast
 from formation_mj.controller import ControlOutput, FollowerController, Gains
 from formation_mj.leader import LeaderAutopilot
@@ -87,7 +90,7 @@ class NetworkController:
     ):
         self.names = names
         self.faults = faults
-        self._rng = np.random.default_rng([faults.seed, 0x6E6574])
+        self._instant = 0  # control instants stepped so far: the draws' counter
         self._sent: deque[dict[str, Broadcast]] = deque(maxlen=max(1, faults.delay_steps))
         self._held: dict[tuple[str, str], Broadcast] = {}
         self.models = dict(zip(names, models))
@@ -103,6 +106,8 @@ class NetworkController:
             for name in topology.order
         }
         self._previous: dict[str, Broadcast] = {}
+        counts = [len(topology.neighbours(name)) for name in topology.order]
+        self._first_link = dict(zip(topology.order, np.cumsum([0] + counts[:-1]).tolist()))
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray) -> NetworkOutput:
         """Inputs to hold until the next instant, from poses q (N, 3) and body velocities v (N, 3)."""
@@ -124,26 +129,32 @@ class NetworkController:
             outputs[name] = out
         self._previous = now
         self._sent.append(now)
+        self._instant += 1
         return NetworkOutput(tau, outputs)
 
     def _degrade(self, name, neighbours, relative, messages):
-        """Delay, loss and noise on what follower ``name`` receives this instant."""
-        f = self.faults
+        """Delay, loss and noise on what follower ``name`` receives this instant.
+
+        Draws for link ``l`` at instant ``k``: component 0 decides the loss, normal pairs 0
+        and 1 the velocity noise (x, y), pairs 2 and 3 the position noise (x, y).
+        """
+        f, k = self.faults, self._instant
         relative = relative.copy()
         received = []
-        for k, (j, message) in enumerate(zip(neighbours, messages)):
+        for n, (j, message) in enumerate(zip(neighbours, messages)):
+            link = self._first_link[name] + n
             sender, key = self.names[j], (name, self.names[j])
             if f.delay_steps and self._sent:  # the message of delay_steps ago (or the oldest one there is)
                 message = self._sent[0].get(sender, message)
-            if f.loss_probability and key in self._held and self._rng.random() < f.loss_probability:
+            if f.loss_probability and key in self._held and draws.uniform(f.seed, k, link, 0) < f.loss_probability:
                 message = self._held[key]  # lost: hold the last one received on this link
             else:
                 if f.velocity_noise:
-                    noise = self._rng.normal(0.0, f.velocity_noise, 2)
+                    noise = np.array([f.velocity_noise * draws.normal(f.seed, k, link, pair) for pair in (0, 1)])
                     message = dataclasses.replace(message, velocity=message.velocity + noise)
                 self._held[key] = message
             if f.position_noise:
-                relative[k] += self._rng.normal(0.0, f.position_noise, 2)
+                relative[n] += [f.position_noise * draws.normal(f.seed, k, link, pair) for pair in (2, 3)]
             received.append(message)
         return relative, received
 

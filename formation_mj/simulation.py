@@ -86,7 +86,7 @@ class RunResult:
     wall_time: float  # s of the closed loop itself
     diverged: bool
     reason: str  # why the run stopped early, "" if it did not
-    engine: str = "python"  # "native": loop in C; "native-forces": C forces, Python controller
+    engine: str = "python"  # "native": the loop in C; "python": the Python reference
     engine_note: str = ""  # why auto fell back to Python, "" if it did not
     setup_time: float = 0.0  # s to build the plant (compile, calibrate) before wall_time starts
 
@@ -140,8 +140,8 @@ def run(
         plant: a name in PLANTS.
         progress: called as ``progress(t, duration)`` about every 1 % of the run.
         engine: "auto", "native" or "python" (default: the scene's ``simulation.engine``).
-            With the native engine a MuJoCo plant runs the loop below in C; a scene with
-            network faults (random draws in a fixed order) keeps the Python controller.
+            With the native engine a MuJoCo plant runs the loop below in C, network faults
+            included (their draws are the same in both: ``formation_mj.draws``).
 
     Returns:
         The recorded trajectory; a run whose state or controller blows up stops there
@@ -166,7 +166,7 @@ def run(
     setup = clock.perf_counter()
     with make_plant(scene, plant, engine or sim.engine) as engine_plant:
         start = clock.perf_counter()
-        native = getattr(engine_plant, "engine", "python") == "native" and scene.network.perfect
+        native = getattr(engine_plant, "engine", "python") == "native"
         note = getattr(engine_plant, "engine_note", "")
         if native:
             diverged, reason, k = _run_native(engine_plant, rec, steps, sim, report_every, progress)
@@ -185,8 +185,7 @@ def run(
         saturated=np.any(np.abs(rec["inputs"]) > scene.input_limits, axis=-1),
         **rec,
     )
-    label = "native" if native else ("native-forces" if getattr(engine_plant, "engine", "") == "native" else "python")
-    return RunResult(scene, plant, trajectory, wall, diverged, reason, label, note, setup)
+    return RunResult(scene, plant, trajectory, wall, diverged, reason, "native" if native else "python", note, setup)
 
 
 def _run_python(engine, controller, rec, scene, report_every, progress) -> tuple[bool, str, int]:

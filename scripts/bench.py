@@ -2,7 +2,8 @@
 
     python scripts/bench.py [--quick] [--json FILE]
 
-1. Paper scene, mujoco plant, default settings: real-time factor of the closed loop, and
+1. Paper scene, mujoco plant, default settings: real-time factor of the closed loop (also
+   with sensor noise, message loss and delay, which run in the native loop too), and
    its time per physics step over MuJoCo's own stepping of the same model with no
    callback and no controller (``mujoco.rollout``), with MuJoCo's profiling clock as
    installed and switched off as the closed loop does.
@@ -85,6 +86,9 @@ def paper_figures(quick: bool) -> dict:
     step = wall / steps
     rollout_as_installed = rollout_step(scene, True, steps)
     rollout_no_clock = rollout_step(scene, False, steps)
+    faulty = load_scene(SCENE, ("network.position_noise_m=0.01", "network.velocity_noise_m_s=0.01",
+                                "network.loss_probability=0.3", "network.delay_steps=5"))
+    faulty_wall, faulty_result = closed_loop(faulty, repeats=5)
     short = 10.0 if quick else sim.duration
     short_scene = load_scene(SCENE, (f"simulation.duration_s={short}",))
     model_wall, _ = closed_loop(short_scene, "model", repeats=1)
@@ -95,6 +99,8 @@ def paper_figures(quick: bool) -> dict:
         "control_period_s": sim.control_period,
         "duration_s": sim.duration,
         "real_time_factor": sim.duration / wall,
+        "faulty_network_engine": faulty_result.engine,
+        "faulty_network_real_time_factor": sim.duration / faulty_wall,
         "closed_loop_step_us": step * 1e6,
         "rollout_step_us": rollout_as_installed * 1e6,
         "rollout_step_no_clock_us": rollout_no_clock * 1e6,
@@ -201,6 +207,8 @@ def main() -> None:
     p = figures["paper"] = paper_figures(args.quick)
     print(f"paper scene, mujoco plant ({p['engine']} engine, step {p['physics_step_s']} s): "
           f"{p['real_time_factor']:.0f}x real time (target >= 500)")
+    print(f"  with noise 0.01 m and 0.01 m/s, 30 % loss and a 5-period delay ({p['faulty_network_engine']} engine): "
+          f"{p['faulty_network_real_time_factor']:.0f}x real time (target >= 500)")
     print(f"  closed-loop step {p['closed_loop_step_us']:.2f} us; mujoco.rollout {p['rollout_step_us']:.2f} us "
           f"({p['rollout_step_no_clock_us']:.2f} us without MuJoCo's profiling clock): ratio "
           f"{p['closed_loop_over_rollout']:.2f} ({p['closed_loop_over_rollout_no_clock']:.2f}) (target <= 3)")

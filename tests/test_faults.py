@@ -146,3 +146,18 @@ def test_faults_are_reported_in_the_scene_errors():
         paper_scene(lambda d: d["vessels"][1].update(plant_scale={"m11": -1.0}))
     with pytest.raises(SceneError, match="current.velocity_m_s"):
         paper_scene(lambda d: d.update(current={"velocity_m_s": [0.1]}))
+
+
+def test_counter_based_draws_are_uniform_normal_and_independent_of_their_order():
+    """draws.uniform over 20,000 keys: in [0, 1), mean 1/2, variance 1/12; draws.normal: mean
+    0, variance 1, 4.5 % beyond 2 sigma; a key's draw does not depend on what was drawn before."""
+    from formation_mj import draws
+
+    u = np.array([draws.uniform(7, k, k % 13, 0) for k in range(20000)])
+    n = np.array([draws.normal(7, k, 3, 1) for k in range(20000)])
+    assert u.min() >= 0.0 and u.max() < 1.0
+    assert abs(u.mean() - 0.5) < 0.01 and abs(u.var() - 1 / 12) < 0.003
+    assert abs(n.mean()) < 0.03 and abs(n.var() - 1.0) < 0.04 and abs(np.mean(np.abs(n) > 2) - 0.0455) < 0.006
+    assert abs(np.corrcoef(u[:-1], u[1:])[0, 1]) < 0.03  # neighbouring instants
+    assert draws.uniform(7, 5, 2, 0) == draws.uniform(7, 5, 2, 0) != draws.uniform(8, 5, 2, 0)
+    assert len({draws.uniform(7, 5, 2, c) for c in range(9)}) == 9  # components of one key differ

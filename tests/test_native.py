@@ -146,9 +146,20 @@ def test_blow_up_stops_both_engines_with_the_same_message(physics_step):
     assert metrics.summarize(runs["native"])["diverged"] is True
 
 
-def test_network_faults_keep_the_python_controller_with_native_forces():
-    scene = paper_scene(lambda d: (d["simulation"].update(duration_s=2.0), d.update(network={"delay_steps": 2})))
-    assert simulation.run(scene, "mujoco").engine == "native-forces"
+@pytest.mark.parametrize("faults", [
+    {"position_noise_m": 0.02, "velocity_noise_m_s": 0.03},
+    {"loss_probability": 0.6},
+    {"delay_steps": 7},
+    {"delay_steps": 3, "loss_probability": 0.4, "position_noise_m": 0.01, "velocity_noise_m_s": 0.01},
+], ids=["noise", "loss", "delay", "all"])
+def test_network_faults_run_natively_with_the_same_draws(faults):
+    """Noise, loss and delay in the native loop: the same trajectory as the Python loop,
+    with a cycle in the topology so that a held and a delayed message cross one."""
+    runs = _both(lambda d: (_cycle(d), d.update(network=faults), d["simulation"].update(seed=11)), duration=6.0)
+    assert runs["native"].engine == "native"
+    _assert_same(runs)
+    clean = _both(_cycle, duration=6.0)["native"].trajectory
+    assert np.max(np.abs(runs["native"].trajectory.poses - clean.poses)) > 1e-4  # the faults acted
 
 
 def test_native_run_restores_the_callbacks_when_interrupted():

@@ -3,9 +3,9 @@
 The whole-trajectory tests of test_native.py amplify round-off where a law is
 ill-conditioned; here every C function gets the same inputs as its Python reference, once:
 the model's accelerations and Jacobian, the disturbances, the leader's schedule, the
-broadcast, the feasible reference under each low-speed treatment, and the network's whole
+broadcast, the feasible reference under each low-speed treatment, the network's whole
 control step (two instants, so that the controller state carries over) under every yaw
-law with every gain drawn independently.
+law with every gain drawn independently, and the counter-based draws of the faults.
 """
 
 import ctypes
@@ -16,7 +16,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from formation_mj import native
+from formation_mj import draws, native
 from formation_mj.broadcast import make_broadcast
 from formation_mj.controller import YAW_LAWS, ControllerSingularity, Gains
 from formation_mj.disturbances import DisturbanceField
@@ -184,3 +184,13 @@ def test_one_network_step_under_every_yaw_law(lib, law, gains, law_parameters, s
         np.testing.assert_allclose(err, [out.followers[name].error for name in scene.topology.order], rtol=0,
                                    atol=1e-11)
         assert math.isfinite(scale)
+
+
+key = st.integers(0, 2**62)
+
+
+@SETTINGS
+@given(seed=key, instant=key, link=st.integers(0, 10**6), component=st.integers(0, 64))
+def test_counter_based_draws_are_bit_for_bit_the_same(lib, seed, instant, link, component):
+    assert lib.fm_uniform(seed, instant, link, component) == draws.uniform(seed, instant, link, component)
+    assert lib.fm_normal(seed, instant, link, component) == draws.normal(seed, instant, link, component)

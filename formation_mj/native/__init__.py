@@ -129,13 +129,14 @@ def load() -> ctypes.CDLL:
 
 
 def _declare_probes(lib: ctypes.CDLL) -> None:
-    """Signatures of fleet.c's fm_probe_* functions (tests/test_native_properties.py)."""
+    """Signatures of fleet.c's fm_probe_* functions and draws (tests/test_native_properties.py)."""
     p, i, d = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
     signatures = {
         "fm_probe_body_acceleration": (None, [p, i, p, p]), "fm_probe_jacobian": (None, [p, i, p, p]),
         "fm_probe_disturbance": (None, [p, d, p]), "fm_probe_targets": (None, [p, d, p]),
         "fm_probe_broadcast": (None, [p, i, d, p, p, p]), "fm_probe_feasible_motion": (i, [p, i, d, p, p, p, p]),
         "fm_probe_network_step": (i, [p, d] + [p] * 8),
+        "fm_uniform": (d, [ctypes.c_uint64] * 4), "fm_normal": (d, [ctypes.c_uint64] * 4),
     }
     for name, (restype, argtypes) in signatures.items():
         function = getattr(lib, name)

@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <string.h>
 
 #include <mujoco/mjdata.h>
@@ -270,7 +271,8 @@ static int feasible_motion(const fm_loop* c, int i, double heading, const double
 }
 
 // controller.FollowerController.step for follower f (vessel i); writes its record row
-static int follower(fm_loop* c, int f, const double* q, const double* v, const double* msgs, double tau[2],
+static int follower(fm_loop* c, int f, const double* q, const double* v, const double* rel, const double* msgs,
+                    double tau[2],
                     double z_out[3], double err_out[3], double* psi_out, unsigned char* low_out,
                     double* detail) {
   int i = c->order[f];
@@ -283,7 +285,7 @@ static int follower(fm_loop* c, int f, const double* q, const double* v, const d
     double w = c->weight[l];
     const double* msg = msgs + 7 * (l - c->link_start[f]);
     for (int k = 0; k < 2; k++) {
-      error[k] -= w * (q[3 * j + k] - q[3 * i + k] + c->offset[2 * l + k]);
+      error[k] -= w * (rel[2 * (l - c->link_start[f]) + k] + c->offset[2 * l + k]);
       vel[k] += w * msg[1 + k];
       acc[k] += w * msg[3 + k];
       jerk[k] += w * msg[5 + k];
@@ -362,6 +364,44 @@ static int follower(fm_loop* c, int f, const double* q, const double* v, const d
   return FM_OK;
 }
 
+// draws.splitmix64
+static uint64_t splitmix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// draws.uniform: [0, 1) from the key (seed, instant, link, component)
+double fm_uniform(uint64_t seed, uint64_t instant, uint64_t link, uint64_t component) {
+  uint64_t x = splitmix64(seed ^ 0x6E6574ull);  // draws.NETWORK_STREAM
+  x = splitmix64(x ^ instant);
+  x = splitmix64(x ^ link);
+  x = splitmix64(x ^ component);
+  return (double)(x >> 11) * 0x1.0p-53;
+}
+
+// draws.normal
+double fm_normal(uint64_t seed, uint64_t instant, uint64_t link, uint64_t pair) {
+  double u1 = fm_uniform(seed, instant, link, 2 * pair + 1), u2 = fm_uniform(seed, instant, link, 2 * pair + 2);
+  return sqrt(-2.0 * log(1.0 - u1)) * cos(2.0 * M_PI * u2);
+}
+
+// network.NetworkController._degrade for link l (sender j): the message in place, the relative position
+static void degrade(fm_loop* c, int l, int j, double msg[7], double rel[2]) {
+  uint64_t seed = (uint64_t)c->fault_seed, k = (uint64_t)c->instant;
+  if (c->delay_steps && c->sent_count) memcpy(msg, c->sent + ((long)c->sent_head * c->n + j) * 7, sizeof(double) * 7);
+  if (c->loss_probability && c->has_held[l] && fm_uniform(seed, k, l, 0) < c->loss_probability) {
+    memcpy(msg, c->held + 7 * l, sizeof(double) * 7);  // lost: hold the last one received on this link
+  } else {
+    if (c->velocity_noise)
+      for (int a = 0; a < 2; a++) msg[1 + a] = msg[1 + a] + c->velocity_noise * fm_normal(seed, k, l, a);
+    memcpy(c->held + 7 * l, msg, sizeof(double) * 7), c->has_held[l] = 1;
+  }
+  if (c->position_noise)
+    for (int a = 0; a < 2; a++) rel[a] += c->position_noise * fm_normal(seed, k, l, 2 + a);
+}
+
 // network.NetworkController.step: tau (n, 2) from q (n, 3) and body v (n, 3)
 static int network_step(fm_loop* c, double t, const double* q, const double* v, double* tau, double* z,
                         double* err, double* psi, unsigned char* low, double* detail) {
@@ -374,24 +414,34 @@ static int network_step(fm_loop* c, double t, const double* q, const double* v, 
   broadcast(c, L, q[3 * L + 2], v + 3 * L, tau + 2 * L, now + 7 * L);
   has_now[L] = 1;
   for (int f = 0; f < c->nf; f++) {
-    int i = c->order[f];
-    for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {  // NetworkController._message
+    int i = c->order[f], start = c->link_start[f];
+    double rel[2 * (c->link_start[f + 1] - start) + 1];
+    for (int l = start; l < c->link_start[f + 1]; l++) {  // NetworkController._message
       int j = c->neighbour[l];
-      double* msg = msgs + 7 * (l - c->link_start[f]);
+      double* msg = msgs + 7 * (l - start);
       if (has_now[j]) memcpy(msg, now + 7 * j, sizeof(double) * 7);
       else if (c->has_previous[j]) memcpy(msg, c->previous + 7 * j, sizeof(double) * 7);
       else {
         double zero[2] = {0, 0};
         broadcast(c, j, q[3 * j + 2], v + 3 * j, zero, msg);
       }
+      for (int a = 0; a < 2; a++) rel[2 * (l - start) + a] = q[3 * j + a] - q[3 * i + a];
+      if (c->faulty) degrade(c, l, j, msg, rel + 2 * (l - start));
     }
-    int status = follower(c, f, q, v, msgs, tau + 2 * i, z + 3 * f, err + 3 * f, psi + f, low + f, detail);
+    int status = follower(c, f, q, v, rel, msgs, tau + 2 * i, z + 3 * f, err + 3 * f, psi + f, low + f, detail);
     if (status) return status;
     broadcast(c, i, q[3 * i + 2], v + 3 * i, tau + 2 * i, now + 7 * i);
     has_now[i] = 1;
   }
   for (int j = 0; j < n; j++)
     if (has_now[j]) memcpy(c->previous + 7 * j, now + 7 * j, sizeof(double) * 7), c->has_previous[j] = 1;
+  if (c->delay_steps) {  // NetworkController._sent: the last delay_steps instants' messages
+    int slot = c->sent_head;
+    if (c->sent_count < c->delay_steps) slot = (c->sent_head + c->sent_count++) % c->delay_steps;
+    else c->sent_head = (c->sent_head + 1) % c->delay_steps;
+    memcpy(c->sent + (long)slot * n * 7, now, sizeof(double) * 7 * n);
+  }
+  c->instant++;
   return FM_OK;
 }
 

@@ -101,6 +101,19 @@
   FIELD(DOUBLE2, wv0) \
   FIELD(DOUBLE2, wamp) \
   FIELD(DOUBLE, wperiod) \
+  /* network.NetworkFaults; draws keyed by (fault_seed, instant, link, component): draws.py */ \
+  FIELD(INT, faulty)            /* 0: a perfect network */ \
+  FIELD(DOUBLE, position_noise) /* m */ \
+  FIELD(DOUBLE, velocity_noise) /* m/s */ \
+  FIELD(DOUBLE, loss_probability) \
+  FIELD(INT, delay_steps) \
+  FIELD(LONG, fault_seed) \
+  FIELD(OUT_DOUBLE, held)       /* (nlinks, 7) last message received on each link */ \
+  FIELD(OUT_INT, has_held)      /* (nlinks,) */ \
+  FIELD(OUT_DOUBLE, sent)       /* (max(1, delay_steps), n, 7) ring of the last instants' messages */ \
+  FIELD(INT, sent_count)        /* instants in the ring */ \
+  FIELD(INT, sent_head)         /* its slot of the oldest */ \
+  FIELD(LONG, instant)          /* control instants stepped so far */ \
   /* controller state */ \
   FIELD(OUT_DOUBLE, theta_bar)  /* (nf,) */ \
   FIELD(OUT_INT, theta_set)     /* (nf,) */ \

@@ -158,6 +158,12 @@ def pack_loop(scene, compiled, fluid: bool) -> Packed:
     current = scene.current
     c.wind = int(fluid and not current.zero)
     c.wv0[:], c.wamp[:], c.wperiod = current.velocity, current.amplitude, current.period
+    faults = scene.network
+    c.faulty = int(not faults.perfect)
+    c.position_noise, c.velocity_noise = faults.position_noise, faults.velocity_noise
+    c.loss_probability, c.delay_steps, c.fault_seed = faults.loss_probability, faults.delay_steps, faults.seed
+    c.held, c.has_held = keep(np.zeros((len(flat), 7))), keep(np.zeros(len(flat)), np.int32)
+    c.sent = keep(np.zeros((max(1, faults.delay_steps), n, 7)))
     c.theta_bar, c.theta_set = keep(np.zeros(c.nf)), keep(np.zeros(c.nf), np.int32)
     c.last = keep(np.zeros((c.nf, 2)))
     c.target, c.target_set = keep(np.zeros(c.nf)), keep(np.zeros(c.nf), np.int32)
