@@ -6,12 +6,12 @@ if "MUJOCO_GL" not in _os.environ:  # headless by default; a user's own MUJOCO_G
     _os.environ["MUJOCO_GL"] = "egl"
     _os.environ["_FORMATION_MJ_GL_DEFAULTED"] = "1"
 
-from formation_mj.controller import ControllerSingularity, FollowerController, Gains
-from formation_mj.reference import ReferenceOptions, ReferenceSingularity
-from formation_mj.scene import Scene, SceneError, load_scene
+from formation_mj.control.controller import ControllerSingularity, FollowerController, Gains
+from formation_mj.control.reference import ReferenceOptions, ReferenceSingularity
+from formation_mj.config.scene import Scene, SceneError, load_scene
 from formation_mj.simulation import RunResult, Trajectory, run
-from formation_mj.topology import Link, Topology, TopologyError
-from formation_mj.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
+from formation_mj.control.topology import Link, Topology, TopologyError
+from formation_mj.dynamics.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
 
 __all__ = [
     "ControllerSingularity",

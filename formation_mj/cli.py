@@ -7,9 +7,10 @@ import json
 import sys
 from pathlib import Path
 
-from formation_mj import metrics, output, plots, simulation
-from formation_mj.controller import YAW_LAWS
-from formation_mj.scene import SceneError, load_scene
+from formation_mj import simulation
+from formation_mj.outputs import metrics, output, plots
+from formation_mj.control.controller import YAW_LAWS
+from formation_mj.config.scene import SceneError, load_scene
 
 __all__ = ["main"]
 
@@ -90,7 +91,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _video_options(args: argparse.Namespace):
-    from formation_mj.video import VideoOptions
+    from formation_mj.outputs.video import VideoOptions
 
     try:
         return VideoOptions(fps=args.fps, width=args.width, height=args.height, camera=args.camera,
@@ -102,7 +103,7 @@ def _video_options(args: argparse.Namespace):
 def _render(scene, trajectory, path: Path, args: argparse.Namespace) -> None:
     import time
 
-    from formation_mj.video import render_video
+    from formation_mj.outputs.video import render_video
 
     options = _video_options(args)
     start = time.perf_counter()
@@ -134,9 +135,9 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_campaign(args: argparse.Namespace) -> int:
-    from formation_mj.campaign import load_campaign
-    from formation_mj.report import write_report
-    from formation_mj.runner import run_campaign
+    from formation_mj.campaigns.campaign import load_campaign
+    from formation_mj.campaigns.report import write_report
+    from formation_mj.campaigns.runner import run_campaign
 
     campaign = load_campaign(args.campaign)
     if args.workers < 1:
@@ -163,14 +164,14 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def _campaign_progress(done, total, started, already):
-    from formation_mj.runner import _progress
+    from formation_mj.campaigns.runner import _progress
 
     _progress(done, total, started, already)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from formation_mj.report import write_report
-    from formation_mj.runner import read_records
+    from formation_mj.campaigns.report import write_report
+    from formation_mj.campaigns.runner import read_records
 
     out = Path(args.dir)
     try:
@@ -204,7 +205,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from formation_mj import fluid
+    from formation_mj.plants import fluid
 
     scene = load_scene(args.scene, tuple(args.set))
     result = fluid.calibrate(scene)
@@ -237,9 +238,9 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
-    from formation_mj.generate import FleetSpec, fleet_scene
-    from formation_mj.toml_writer import dumps
-    from formation_mj.vessel import ParameterError
+    from formation_mj.config.generate import FleetSpec, fleet_scene
+    from formation_mj.config.toml_writer import dumps
+    from formation_mj.dynamics.vessel import ParameterError
 
     out = Path(args.out)
     try:
@@ -340,7 +341,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == "render" or getattr(args, "video", False):
-            from formation_mj.gl import RenderingUnavailable, select_backend
+            from formation_mj.outputs.gl import RenderingUnavailable, select_backend
 
             try:
                 select_backend()  # before anything imports mujoco

@@ -9,14 +9,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from formation_mj.controller import ControllerSingularity, singularity_message
-from formation_mj.disturbances import DisturbanceField
-from formation_mj.leader import LeaderAutopilot
+from formation_mj.control.controller import ControllerSingularity, singularity_message
+from formation_mj.dynamics.disturbances import DisturbanceField
+from formation_mj.control.leader import LeaderAutopilot
 from formation_mj.native import header
-from formation_mj.network import NetworkController
+from formation_mj.control.network import NetworkController
 from formation_mj.plants.base import Plant, PlantDiverged
-from formation_mj.reference import SPEED_SINGULARITY, ReferenceSingularity
-from formation_mj.scene import Scene
+from formation_mj.control.reference import SPEED_SINGULARITY, ReferenceSingularity
+from formation_mj.config.scene import Scene
 
 __all__ = ["Trajectory", "RunResult", "network_controller", "make_plant", "run", "PLANTS"]
 
@@ -141,7 +141,7 @@ def run(
         progress: called as ``progress(t, duration)`` about every 1 % of the run.
         engine: "auto", "native" or "python" (default: the scene's ``simulation.engine``).
             With the native engine a MuJoCo plant runs the loop below in C, network faults
-            included (their draws are the same in both: ``formation_mj.draws``).
+            included (their draws are the same in both: ``formation_mj.control.draws``).
 
     Returns:
         The recorded trajectory; a run whose state or controller blows up stops there

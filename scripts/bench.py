@@ -56,7 +56,7 @@ def rollout_step(scene, timers: bool, steps: int) -> float:
     from mujoco import rollout
 
     from formation_mj import native
-    from formation_mj.mjcf import compile_scene
+    from formation_mj.plants.mjcf import compile_scene
 
     model = compile_scene(scene).model
     data = mujoco.MjData(model)
@@ -77,7 +77,7 @@ def closed_loop(scene, plant="mujoco", engine=None, repeats=3):
 
 
 def paper_figures(quick: bool) -> dict:
-    from formation_mj.scene import load_scene
+    from formation_mj.config.scene import load_scene
 
     scene = load_scene(SCENE)
     sim = scene.simulation
@@ -114,8 +114,9 @@ def paper_figures(quick: bool) -> dict:
 
 
 def accuracy_figures() -> dict:
-    from formation_mj import metrics, simulation
-    from formation_mj.scene import load_scene
+    from formation_mj import simulation
+    from formation_mj.outputs import metrics
+    from formation_mj.config.scene import load_scene
 
     default = load_scene(SCENE)
     finer = load_scene(SCENE, (f"simulation.physics_step_s={default.simulation.physics_step / 10}",))
@@ -128,8 +129,8 @@ def accuracy_figures() -> dict:
 
 
 def fleet_figures(quick: bool) -> dict:
-    from formation_mj.generate import FleetSpec, fleet_scene
-    from formation_mj.scene import parse_scene
+    from formation_mj.config.generate import FleetSpec, fleet_scene
+    from formation_mj.config.scene import parse_scene
 
     duration = 5.0 if quick else 20.0
     out = {}
@@ -157,9 +158,9 @@ def fleet_figures(quick: bool) -> dict:
 
 
 def campaign_figures(quick: bool) -> dict:
-    from formation_mj.campaign import load_campaign
-    from formation_mj.runner import run_campaign
-    from formation_mj.toml_writer import dumps
+    from formation_mj.campaigns.campaign import load_campaign
+    from formation_mj.campaigns.runner import run_campaign
+    from formation_mj.config.toml_writer import dumps
 
     data = tomllib.loads(CAMPAIGN.read_text())
     data["base"] = str(SCENE)
@@ -182,7 +183,7 @@ def render_figures(quick: bool) -> dict:
     sys.path.insert(0, str(Path(__file__).parent))
     from bench_render import render_rate
 
-    from formation_mj.gl import select_backend
+    from formation_mj.outputs.gl import select_backend
 
     backend = select_backend()
     rate, bare, _ = render_rate(20.0, 150 if quick else 600)

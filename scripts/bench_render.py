@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import formation_mj  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
-from formation_mj.gl import select_backend
+from formation_mj.outputs.gl import select_backend
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "paper_triangle.toml"
@@ -31,8 +31,8 @@ def render_rate(duration: float, frames: int, multisamples: int = 2) -> tuple[fl
     import mujoco
 
     from formation_mj import simulation
-    from formation_mj.scene import load_scene
-    from formation_mj.video import FrameRenderer, VideoOptions
+    from formation_mj.config.scene import load_scene
+    from formation_mj.outputs.video import FrameRenderer, VideoOptions
 
     scene = load_scene(SCENE, (f"simulation.duration_s={duration}",))
     traj = simulation.run(scene, "model").trajectory

@@ -59,8 +59,9 @@ def _peaks(summary: dict) -> dict[str, float]:
 
 def random_start(job: tuple[str, bool, int, int | None]) -> dict:
     """One random start: settle time (None: not settled by 120 s), divergence, peaks."""
-    from formation_mj import metrics, simulation
-    from formation_mj.campaign import load_campaign
+    from formation_mj import simulation
+    from formation_mj.outputs import metrics
+    from formation_mj.campaigns.campaign import load_campaign
 
     law, limited, index, seed = job
     campaign = load_campaign(CAMPAIGN)
@@ -74,9 +75,10 @@ def random_start(job: tuple[str, bool, int, int | None]) -> dict:
 
 def fleet(job: tuple[str, str]) -> dict:
     """One generated 100-vessel fleet: each follower's settle time."""
-    from formation_mj import metrics, simulation
-    from formation_mj.generate import FleetSpec, fleet_scene
-    from formation_mj.scene import parse_scene
+    from formation_mj import simulation
+    from formation_mj.outputs import metrics
+    from formation_mj.config.generate import FleetSpec, fleet_scene
+    from formation_mj.config.scene import parse_scene
 
     law, topology = job
     spec = FleetSpec(vessels=100, topology=topology, duration=HORIZONS[-1], initial_error=1.0, heading_error=30.0,
@@ -94,8 +96,9 @@ def fleet(job: tuple[str, str]) -> dict:
 
 def paper(law: str) -> dict:
     """The paper scene under one law: settle time, fluid-plant errors, engine agreement."""
-    from formation_mj import metrics, simulation
-    from formation_mj.scene import load_scene
+    from formation_mj import simulation
+    from formation_mj.outputs import metrics
+    from formation_mj.config.scene import load_scene
 
     scene = load_scene(SCENE, tuple(f"{k}={json.dumps(v)}" for k, v in LAWS[law].items()))
     runs = {"native": simulation.run(scene, "mujoco", engine="native"),
@@ -165,7 +168,7 @@ def fleet_table(rows: list[dict]) -> str:
 
 def paper_table(rows: list[dict]) -> str:
     out = ["| yaw law | paper scene settles (s) | mujoco-fluid final error v1 / v2 (m) "
-           "| max pose difference native-python / native-model / python-model (m) |", "|---|---|---|---|"]
+           "| max position difference native-python / native-model / python-model (m) |", "|---|---|---|---|"]
     for r in rows:
         settle = "diverged" if r["diverged"] else ("never" if r["settle"] is None else f"{r['settle']:.2f}")
         fluid = " / ".join("-" if e is None else f"{e:.3f}" for e in r["fluid_final"])

@@ -11,12 +11,12 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from formation_mj.broadcast import make_broadcast
-from formation_mj.controller import error_terms
-from formation_mj.disturbances import DisturbanceField
-from formation_mj.reference import ReferenceGenerator
-from formation_mj.scene import Scene, parse_scene
-from formation_mj.vessel import derivative
+from formation_mj.control.broadcast import make_broadcast
+from formation_mj.control.controller import error_terms
+from formation_mj.dynamics.disturbances import DisturbanceField
+from formation_mj.control.reference import ReferenceGenerator
+from formation_mj.config.scene import Scene, parse_scene
+from formation_mj.dynamics.vessel import derivative
 
 ROOT = Path(__file__).resolve().parents[1]
 # Where a C compiler exists the native engine must build: a fleet.c that does not compile
@@ -24,6 +24,21 @@ ROOT = Path(__file__).resolve().parents[1]
 HAS_COMPILER = bool(os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")) and \
     os.environ.get("FORMATION_MJ_NATIVE", "1") != "0"
 PAPER_SCENE = ROOT / "scenes" / "paper_triangle.toml"
+
+
+# One disturbance of every kind on every vessel between them (for the engine comparisons).
+EVERY_DISTURBANCE = (
+    {"vessel": "vessel1", "axis": "x", "kind": "constant", "bound": 0.05},
+    {"vessel": "vessel2", "axis": "y", "kind": "sinusoid", "bound": 0.05, "frequency_hz": 0.2, "phase_deg": 30.0},
+    {"vessel": "vessel1", "axis": "yaw", "kind": "random", "bound": 0.05, "frequency_hz": 1.0},
+    {"vessel": "vessel2", "axis": "x", "kind": "step", "bound": -0.05, "start_s": 1.0},
+    {"vessel": "vessel0", "axis": "yaw", "kind": "gust", "bound": 0.05, "start_s": 2.0, "duration_s": 1.5},
+)
+
+
+def every_disturbance(data: dict) -> None:
+    """Edit a scene dict (``paper_scene``) to carry EVERY_DISTURBANCE."""
+    data["disturbances"] = copy.deepcopy(list(EVERY_DISTURBANCE))
 
 
 def paper_data() -> dict:

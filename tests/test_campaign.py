@@ -11,9 +11,9 @@ import time
 import pytest
 
 from formation_mj import simulation
-from formation_mj.campaign import load_campaign
+from formation_mj.campaigns.campaign import load_campaign
 from formation_mj.cli import main
-from formation_mj.runner import read_records, run_campaign
+from formation_mj.campaigns.runner import read_records, run_campaign
 from helpers import PAPER_SCENE, ROOT
 
 CAMPAIGN = f"""

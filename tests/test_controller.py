@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from formation_mj import simulation
-from formation_mj.controller import ControllerSingularity, FollowerController, Gains, yaw_target
-from formation_mj.reference import ReferenceOptions
-from formation_mj.topology import Link
-from formation_mj.vessel import ParameterError
+from formation_mj.control.controller import ControllerSingularity, FollowerController, Gains, yaw_target
+from formation_mj.control.reference import ReferenceOptions
+from formation_mj.control.topology import Link
+from formation_mj.dynamics.vessel import ParameterError
 from helpers import paper_scene
 from test_vessel import LINEAR, POWER
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from formation_mj import simulation
-from formation_mj.controller import yaw_target
+from formation_mj.control.controller import yaw_target
 from helpers import HeldInputNetwork, paper_scene
 
 

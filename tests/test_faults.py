@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from formation_mj import metrics, simulation
-from formation_mj.disturbances import DisturbanceField, DisturbanceSpec
+from formation_mj import simulation
+from formation_mj.outputs import metrics
+from formation_mj.dynamics.disturbances import DisturbanceField, DisturbanceSpec
 from formation_mj.plants.model import ModelPlant
 from formation_mj.plants.mujoco_plant import MujocoPlant
 from helpers import paper_scene
@@ -64,7 +65,7 @@ def test_a_vessel_at_rest_in_the_water_follows_a_sheared_oscillating_current(pla
 
 
 def test_mujoco_fluid_refuses_a_sheared_current():
-    from formation_mj.scene import SceneError
+    from formation_mj.config.scene import SceneError
 
     scene = paper_scene(lambda d: d.update(current={"gradient_per_s": [0.0, 0.01, 0.0, 0.0]}))
     with pytest.raises(SceneError, match="current.gradient_per_s"):
@@ -138,7 +139,7 @@ def test_broadcast_delay_uses_the_message_of_d_steps_ago():
 
 
 def test_faults_are_reported_in_the_scene_errors():
-    from formation_mj.scene import SceneError
+    from formation_mj.config.scene import SceneError
 
     with pytest.raises(SceneError, match="network.loss_probability"):
         paper_scene(lambda d: d.update(network={"loss_probability": 1.0}))
@@ -151,7 +152,7 @@ def test_faults_are_reported_in_the_scene_errors():
 def test_counter_based_draws_are_uniform_normal_and_independent_of_their_order():
     """draws.uniform over 20,000 keys: in [0, 1), mean 1/2, variance 1/12; draws.normal: mean
     0, variance 1, 4.5 % beyond 2 sigma; a key's draw does not depend on what was drawn before."""
-    from formation_mj import draws
+    from formation_mj.control import draws
 
     u = np.array([draws.uniform(7, k, k % 13, 0) for k in range(20000)])
     n = np.array([draws.normal(7, k, 3, 1) for k in range(20000)])

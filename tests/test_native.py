@@ -13,10 +13,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from formation_mj import metrics, native, simulation
+from formation_mj import native, simulation
+from formation_mj.outputs import metrics
 from formation_mj.plants.mujoco_plant import MujocoPlant, resolve_engine
-from formation_mj.scene import SceneError
-from helpers import HAS_COMPILER, paper_scene
+from formation_mj.config.scene import SceneError
+from helpers import HAS_COMPILER, every_disturbance, paper_scene
 
 pytestmark = pytest.mark.skipif(not HAS_COMPILER, reason="no C compiler: native engine unavailable")
 
@@ -27,14 +28,7 @@ def test_the_native_engine_builds_where_a_compiler_exists():
 FIELDS = ("poses", "velocities", "inputs", "z", "errors", "references", "psi")
 
 
-def _disturbed(d):
-    d["disturbances"] = [
-        {"vessel": "vessel1", "axis": "x", "kind": "constant", "bound": 0.05},
-        {"vessel": "vessel2", "axis": "y", "kind": "sinusoid", "bound": 0.05, "frequency_hz": 0.2, "phase_deg": 30.0},
-        {"vessel": "vessel1", "axis": "yaw", "kind": "random", "bound": 0.05, "frequency_hz": 1.0},
-        {"vessel": "vessel2", "axis": "x", "kind": "step", "bound": -0.05, "start_s": 1.0},
-        {"vessel": "vessel0", "axis": "yaw", "kind": "gust", "bound": 0.05, "start_s": 2.0, "duration_s": 1.5},
-    ]
+_disturbed = every_disturbance
 
 
 def _current(d):

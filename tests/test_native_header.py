@@ -2,9 +2,9 @@
 
 import dataclasses
 
-from formation_mj.controller import YAW_LAWS, Gains
+from formation_mj.control.controller import YAW_LAWS, Gains
 from formation_mj.native import header, structs
-from formation_mj.reference import LOW_SPEED
+from formation_mj.control.reference import LOW_SPEED
 from formation_mj.simulation import NativeStatus
 
 

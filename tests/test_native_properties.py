@@ -16,16 +16,17 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from formation_mj import draws, native
-from formation_mj.broadcast import make_broadcast
-from formation_mj.controller import YAW_LAWS, ControllerSingularity, Gains
-from formation_mj.disturbances import DisturbanceField
-from formation_mj.mjcf import compile_scene
+from formation_mj import native
+from formation_mj.control import draws
+from formation_mj.control.broadcast import make_broadcast
+from formation_mj.control.controller import YAW_LAWS, ControllerSingularity, Gains
+from formation_mj.dynamics.disturbances import DisturbanceField
+from formation_mj.plants.mjcf import compile_scene
 from formation_mj.native.structs import LOW_SPEED_CODES, pack_forces, pack_loop
-from formation_mj.reference import LOW_SPEED, ReferenceOptions, ReferenceSingularity, feasible_motion
+from formation_mj.control.reference import LOW_SPEED, ReferenceOptions, ReferenceSingularity, feasible_motion
 from formation_mj.simulation import NativeStatus, network_controller
-from formation_mj.vessel import body_acceleration, body_acceleration_jacobian
-from helpers import HAS_COMPILER, paper_scene
+from formation_mj.dynamics.vessel import body_acceleration, body_acceleration_jacobian
+from helpers import HAS_COMPILER, every_disturbance, paper_scene
 
 pytestmark = pytest.mark.skipif(not HAS_COMPILER, reason="no C compiler: native engine unavailable")
 
@@ -46,13 +47,7 @@ def lib():
 
 def _scene(edit=None):
     def full(d):
-        d["disturbances"] = [
-            {"vessel": "vessel1", "axis": "x", "kind": "constant", "bound": 0.05},
-            {"vessel": "vessel2", "axis": "y", "kind": "sinusoid", "bound": 0.05, "frequency_hz": 0.2, "phase_deg": 30.0},
-            {"vessel": "vessel1", "axis": "yaw", "kind": "random", "bound": 0.05, "frequency_hz": 1.0},
-            {"vessel": "vessel2", "axis": "x", "kind": "step", "bound": -0.05, "start_s": 1.0},
-            {"vessel": "vessel0", "axis": "yaw", "kind": "gust", "bound": 0.05, "start_s": 2.0, "duration_s": 1.5},
-        ]
+        every_disturbance(d)
         if edit:
             edit(d)
     return paper_scene(full)

@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from formation_mj import metrics, simulation
+from formation_mj import simulation
+from formation_mj.outputs import metrics
 from formation_mj.cli import main
 from helpers import PAPER_SCENE, paper_scene
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from formation_mj.broadcast import make_broadcast
-from formation_mj.reference import ReferenceOptions, ReferenceSingularity, feasible_motion
-from formation_mj.vessel import derivative
+from formation_mj.control.broadcast import make_broadcast
+from formation_mj.control.reference import ReferenceOptions, ReferenceSingularity, feasible_motion
+from formation_mj.dynamics.vessel import derivative
 from test_vessel import LINEAR, POWER
 
 

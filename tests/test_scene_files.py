@@ -17,8 +17,8 @@ from typing import Any, Callable
 import pytest
 
 from formation_mj.cli import main
-from formation_mj.scene import SceneError, load_scene
-from formation_mj.toml_writer import dumps
+from formation_mj.config.scene import SceneError, load_scene
+from formation_mj.config.toml_writer import dumps
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "scenes" / "paper_triangle.toml"

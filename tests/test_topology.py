@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from formation_mj.topology import Link, Topology, TopologyError
+from formation_mj.control.topology import Link, Topology, TopologyError
 
 NAMES = ("v0", "v1", "v2")
 PAPER = (

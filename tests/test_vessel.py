@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from formation_mj.vessel import (
+from formation_mj.dynamics.vessel import (
     Inertia,
     LinearDamping,
     ParameterError,

@@ -7,9 +7,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from formation_mj import gl, simulation
+from formation_mj import simulation
+from formation_mj.outputs import gl
 from formation_mj.cli import main
-from formation_mj.mjcf import PALETTE
+from formation_mj.plants.mjcf import PALETTE
 from helpers import PAPER_SCENE, paper_scene
 
 
@@ -30,7 +31,7 @@ def short_run():
 
 
 def test_frames_are_not_blank_and_show_each_vessel_at_its_projected_pixel(gl_available, short_run):
-    from formation_mj.video import FrameRenderer, VideoOptions
+    from formation_mj.outputs.video import FrameRenderer, VideoOptions
 
     scene, traj = short_run
     with FrameRenderer(scene, traj, VideoOptions(width=640, height=360)) as frames:
@@ -48,7 +49,7 @@ def test_frames_are_not_blank_and_show_each_vessel_at_its_projected_pixel(gl_ava
 
 
 def test_video_of_a_run_decodes_with_the_expected_frames(gl_available, short_run, tmp_path):
-    from formation_mj.video import VideoOptions, render_video
+    from formation_mj.outputs.video import VideoOptions, render_video
 
     scene, traj = short_run
     path = tmp_path / "video.mp4"
@@ -117,9 +118,9 @@ def test_bad_video_options_are_a_clear_error(tmp_path, capsys):
 def test_a_wide_fleet_is_drawn_over_water_with_a_summary_caption(gl_available, tmp_path):
     """A 60 m fleet: nothing clipped (MuJoCo's planes scale with the compile-time extent),
     water in every corner, and the caption summarises instead of listing 24 followers."""
-    from formation_mj.generate import FleetSpec, fleet_scene
-    from formation_mj.scene import parse_scene
-    from formation_mj.video import FrameRenderer, VideoOptions
+    from formation_mj.config.generate import FleetSpec, fleet_scene
+    from formation_mj.config.scene import parse_scene
+    from formation_mj.outputs.video import FrameRenderer, VideoOptions
 
     scene = parse_scene(fleet_scene(FleetSpec(vessels=25, formation="line", spacing=2.5, duration=1.0), tmp_path),
                         str(tmp_path / "line.toml"))

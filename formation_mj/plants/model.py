@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from formation_mj.current import Current
-from formation_mj.disturbances import DisturbanceField
+from formation_mj.dynamics.current import Current
+from formation_mj.dynamics.disturbances import DisturbanceField
 from formation_mj.plants.base import PlantDiverged, whole_steps
-from formation_mj.vessel import VesselModel, body_acceleration, coefficients
+from formation_mj.dynamics.vessel import VesselModel, body_acceleration, coefficients
 
 __all__ = ["ModelPlant", "fleet_rhs"]
 

@@ -28,14 +28,14 @@ import ctypes
 import mujoco
 import numpy as np
 
-from formation_mj.disturbances import DisturbanceField
-from formation_mj.fluid import calibrate
-from formation_mj.mjcf import CompiledScene, compile_scene
+from formation_mj.dynamics.disturbances import DisturbanceField
+from formation_mj.plants.fluid import calibrate
+from formation_mj.plants.mjcf import CompiledScene, compile_scene
 from formation_mj.plants.base import PlantDiverged, whole_steps
 from formation_mj.plants.callback import native_can_chain, native_forces, passive_forces
 from formation_mj.plants.model import fleet_rhs
-from formation_mj.scene import ENGINES, Scene, SceneError
-from formation_mj.vessel import coefficients
+from formation_mj.config.scene import ENGINES, Scene, SceneError
+from formation_mj.dynamics.vessel import coefficients
 
 __all__ = ["MujocoPlant", "resolve_engine"]
 

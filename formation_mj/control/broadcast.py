@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from formation_mj.vessel import VesselModel, body_acceleration, body_acceleration_jacobian, rotation
+from formation_mj.dynamics.vessel import VesselModel, body_acceleration, body_acceleration_jacobian, rotation
 
 __all__ = ["Broadcast", "lift", "make_broadcast", "weighted_heading"]
 

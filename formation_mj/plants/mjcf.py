@@ -16,11 +16,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from formation_mj.scene import Scene
+from formation_mj.config.scene import Scene
 
 __all__ = ["CompiledScene", "compile_scene", "WORLD", "vessel_rgba"]
 
-WORLD = Path(__file__).resolve().parents[1] / "models" / "common" / "world.xml"
+WORLD = Path(__file__).resolve().parents[2] / "models" / "common" / "world.xml"
 PALETTE = [  # matplotlib tab10, so the figures and the videos agree
     (0.122, 0.467, 0.706), (1.0, 0.498, 0.055), (0.173, 0.627, 0.173), (0.839, 0.153, 0.157),
     (0.580, 0.404, 0.741), (0.549, 0.337, 0.294), (0.890, 0.467, 0.761), (0.498, 0.498, 0.498),

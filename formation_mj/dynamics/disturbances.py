@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from formation_mj.vessel import ParameterError
+from formation_mj.dynamics.vessel import ParameterError
 
 __all__ = ["DisturbanceSpec", "DisturbanceField", "AXES"]
 

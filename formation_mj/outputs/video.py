@@ -7,7 +7,7 @@ desired slot p_bar_i (a disc in its colour), the communication links (grey lines
 follower to neighbour), the time and each follower's formation error. mediapy writes
 the MP4 with the ffmpeg binary of the imageio-ffmpeg package.
 
-Import this module only after ``formation_mj.gl.select_backend`` (or with MUJOCO_GL set):
+Import this module only after ``formation_mj.outputs.gl.select_backend`` (or with MUJOCO_GL set):
 MuJoCo fixes its OpenGL backend at import.
 """
 
@@ -24,9 +24,9 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from formation_mj.metrics import MANY_FOLLOWERS
-from formation_mj.mjcf import CompiledScene, compile_scene, vessel_rgba
-from formation_mj.scene import Scene
+from formation_mj.outputs.metrics import MANY_FOLLOWERS
+from formation_mj.plants.mjcf import CompiledScene, compile_scene, vessel_rgba
+from formation_mj.config.scene import Scene
 from formation_mj.simulation import Trajectory
 
 __all__ = ["VideoOptions", "FrameRenderer", "render_video", "CAMERAS"]

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from formation_mj.scene import Scene, SceneError, TomlTable, parse_scene, read_scene_data, set_key
+from formation_mj.config.scene import Scene, SceneError, TomlTable, parse_scene, read_scene_data, set_key
 from formation_mj.simulation import PLANTS
 
 __all__ = ["Campaign", "GridAxis", "SampledAxis", "RunSpec", "load_campaign"]

@@ -17,14 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from formation_mj.controller import Gains
-from formation_mj.current import Current
-from formation_mj.disturbances import DisturbanceSpec
-from formation_mj.leader import LeaderSchedule, Segment
-from formation_mj.network import NetworkFaults
-from formation_mj.reference import ReferenceOptions
-from formation_mj.topology import Link, Topology, TopologyError
-from formation_mj.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
+from formation_mj.control.controller import Gains
+from formation_mj.dynamics.current import Current
+from formation_mj.dynamics.disturbances import DisturbanceSpec
+from formation_mj.control.leader import LeaderSchedule, Segment
+from formation_mj.control.network import NetworkFaults
+from formation_mj.control.reference import ReferenceOptions
+from formation_mj.control.topology import Link, Topology, TopologyError
+from formation_mj.dynamics.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
 
 __all__ = [
     "LeaderSpec",
@@ -116,7 +116,7 @@ class MujocoSettings:
     collisions: bool  # hull-hull contacts
     fluid_density: float  # mujoco-fluid water density, kg/m^3
     calibration_speeds: tuple[float, float, float]  # fit range |vx| m/s, |vy| m/s, |omega| rad/s
-    # (the viscosity is fitted with the drag: formation_mj.fluid)
+    # (the viscosity is fitted with the drag: formation_mj.plants.fluid)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -12,7 +12,7 @@ relative position and on each received broadcast velocity, a delay of whole cont
 periods, and independent loss of each message on each link, after which the follower
 holds the last message it received on that link. Every draw is a pure function of the
 scene's seed, the control instant, the link (its index in ``Topology.order``'s links) and
-what it is for (``formation_mj.draws``; the native engine draws the same numbers), so a
+what it is for (``formation_mj.control.draws``; the native engine draws the same numbers), so a
 run is reproducible and the same on either engine.
 """
 
@@ -24,13 +24,13 @@ from collections import deque
 
 import numpy as np
 
-from formation_mj import draws
-from formation_mj.broadcast import Broadcast, make_broadcast
-from formation_mj.controller import ControlOutput, FollowerController, Gains
-from formation_mj.leader import LeaderAutopilot
-from formation_mj.reference import ReferenceOptions
-from formation_mj.topology import Topology
-from formation_mj.vessel import VesselModel
+from formation_mj.control import draws
+from formation_mj.control.broadcast import Broadcast, make_broadcast
+from formation_mj.control.controller import ControlOutput, FollowerController, Gains
+from formation_mj.control.leader import LeaderAutopilot
+from formation_mj.control.reference import ReferenceOptions
+from formation_mj.control.topology import Topology
+from formation_mj.dynamics.vessel import VesselModel
 
 __all__ = ["NetworkController", "NetworkFaults", "NetworkOutput"]
 
@@ -46,7 +46,7 @@ class NetworkFaults:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        from formation_mj.vessel import ParameterError
+        from formation_mj.dynamics.vessel import ParameterError
 
         for name in ("position_noise", "velocity_noise"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):

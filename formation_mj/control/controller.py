@@ -50,10 +50,10 @@ import math
 
 import numpy as np
 
-from formation_mj.broadcast import Broadcast, make_broadcast
-from formation_mj.reference import Reference, ReferenceGenerator, ReferenceOptions
-from formation_mj.topology import Link
-from formation_mj.vessel import ParameterError, VesselModel, body_acceleration
+from formation_mj.control.broadcast import Broadcast, make_broadcast
+from formation_mj.control.reference import Reference, ReferenceGenerator, ReferenceOptions
+from formation_mj.control.topology import Link
+from formation_mj.dynamics.vessel import ParameterError, VesselModel, body_acceleration
 
 __all__ = ["Gains", "ControlOutput", "ControllerSingularity", "FollowerController", "error_terms",
            "yaw_target", "YAW_LAWS"]

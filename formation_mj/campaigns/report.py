@@ -13,8 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from formation_mj.output import atomic_write_bytes  # noqa: E402
-from formation_mj.plots import vessel_colours  # noqa: E402
+from formation_mj.outputs.output import atomic_write_bytes  # noqa: E402
+from formation_mj.outputs.plots import vessel_colours  # noqa: E402
 
 __all__ = ["write_report", "FOLLOWER_METRICS"]
 

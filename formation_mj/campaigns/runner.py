@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from formation_mj.campaign import Campaign
-from formation_mj.output import atomic_write_bytes
+from formation_mj.campaigns.campaign import Campaign
+from formation_mj.outputs.output import atomic_write_bytes
 
 __all__ = ["execute", "run_campaign", "record_path", "read_records", "ultimate_bounds"]
 
@@ -44,7 +44,8 @@ def ultimate_bounds(time: np.ndarray, formation_error: np.ndarray, window: float
 
 def execute(campaign: Campaign, index: int) -> dict:
     """Run one campaign run and return its record; never raises."""
-    from formation_mj import metrics, simulation
+    from formation_mj import simulation
+    from formation_mj.outputs import metrics
 
     spec = campaign.run(index)
     record = {"index": index, "parameters": spec.parameters, "assignments": spec.assignments,

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from formation_mj.vessel import ParameterError, VesselModel, body_acceleration
+from formation_mj.dynamics.vessel import ParameterError, VesselModel, body_acceleration
 
 __all__ = ["Segment", "LeaderSchedule", "LeaderAutopilot"]
 

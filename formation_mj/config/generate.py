@@ -32,15 +32,15 @@ from pathlib import Path
 
 import numpy as np
 
-from formation_mj.controller import YAW_LAWS
-from formation_mj.vessel import ParameterError
+from formation_mj.control.controller import YAW_LAWS
+from formation_mj.dynamics.vessel import ParameterError
 
 __all__ = ["FleetSpec", "FORMATIONS", "TOPOLOGIES", "slots", "links", "fleet_scene"]
 
 FORMATIONS = ("line", "column", "wedge", "grid")
 TOPOLOGIES = ("star", "chain", "tree", "mesh")
 CRUISE_M_S = 0.3  # every vessel starts at the leader's cruise speed
-TEMPLATE = Path(__file__).resolve().parents[1] / "scenes" / "paper_triangle.toml"
+TEMPLATE = Path(__file__).resolve().parents[2] / "scenes" / "paper_triangle.toml"
 
 
 @dataclasses.dataclass(frozen=True)

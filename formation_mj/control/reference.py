@@ -1,7 +1,7 @@
 """On-board feasible reference generator of a follower (Section II-D, (8), (12), (13)).
 
 Inputs available on board follower ``i``: its own heading, the relative positions
-``p_j - p_i`` of its neighbours, and their broadcasts (``formation_mj.broadcast``).
+``p_j - p_i`` of its neighbours, and their broadcasts (``formation_mj.control.broadcast``).
 From these:
 
 * ``e_xy = p_i - p_bar_i = -sum_j w_ij (p_j - p_i + d_ij)`` (8), without global positions;
@@ -42,9 +42,9 @@ from typing import Literal
 
 import numpy as np
 
-from formation_mj.broadcast import Broadcast, lift, weighted_heading
-from formation_mj.topology import Link
-from formation_mj.vessel import ParameterError, VesselModel
+from formation_mj.control.broadcast import Broadcast, lift, weighted_heading
+from formation_mj.control.topology import Link
+from formation_mj.dynamics.vessel import ParameterError, VesselModel
 
 __all__ = ["ReferenceOptions", "Reference", "ReferenceGenerator", "ReferenceSingularity", "feasible_motion"]
 

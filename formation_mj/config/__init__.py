@@ -1,0 +1,1 @@
+"""Scene and fleet files to frozen, validated objects."""

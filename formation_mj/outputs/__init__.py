@@ -1,0 +1,1 @@
+"""What a run leaves behind: summary metrics, figures, videos and atomic files."""

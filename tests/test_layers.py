@@ -1,0 +1,64 @@
+"""The package's layers: each folder imports only the folders below it (README, "Layout")."""
+
+import ast
+from pathlib import Path
+
+import formation_mj
+
+PACKAGE = Path(formation_mj.__file__).parent
+LAYERS = [  # lowest first; a module may import its own layer and those below
+    {"dynamics"},
+    {"control"},
+    {"native"},
+    {"config"},
+    {"plants"},
+    {"simulation"},
+    {"outputs"},
+    {"campaigns"},
+    {"validation", "cli", "__main__", "__init__"},
+]
+
+
+def _layer(module: str) -> int:
+    """Layer of ``formation_mj.<module...>`` by its first part."""
+    first = module.split(".")[0]
+    return next(k for k, names in enumerate(LAYERS) if first in names)
+
+
+def _imports(path: Path) -> set[str]:
+    """Every formation_mj module a file imports, lazily inside functions too (relative to the package)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("formation_mj"):
+            parts = node.module.split(".")[1:]
+            found.update(".".join(parts + [a.name]) if not parts else ".".join(parts) for a in node.names)
+        elif isinstance(node, ast.Import):
+            found.update(a.name.split(".", 1)[1] for a in node.names if a.name.startswith("formation_mj."))
+    return found
+
+
+def test_every_module_has_a_layer_and_nothing_imports_upwards():
+    modules = sorted(p for p in PACKAGE.rglob("*.py"))
+    assert len(modules) > 30
+    upward = []
+    for path in modules:
+        own = path.relative_to(PACKAGE).with_suffix("").as_posix().replace("/", ".")
+        for imported in _imports(path):
+            if _layer(imported) > _layer(own):
+                upward.append(f"{own} imports {imported}")
+    assert upward == []
+
+
+def test_the_layer_test_sees_an_upward_import(tmp_path):
+    """A vessel model importing the scene parser would be caught."""
+    bad = tmp_path / "vessel.py"
+    bad.write_text("def f():\n    from formation_mj.config.scene import load_scene\n")
+    assert _imports(bad) == {"config.scene"} and _layer("config.scene") > _layer("dynamics.vessel")
+
+
+def test_the_public_names_are_importable_from_the_package():
+    from formation_mj import FollowerController, Gains, RunResult, SceneError, Trajectory, VesselModel, load_scene, run
+
+    assert callable(run) and callable(load_scene)
+    assert {"Gains", "load_scene", "run", "VesselModel"} <= set(formation_mj.__all__)
+    assert all(obj is not None for obj in (FollowerController, Gains, RunResult, SceneError, Trajectory, VesselModel))
