@@ -8,9 +8,10 @@ import sys
 from pathlib import Path
 
 from formation_mj import simulation
-from formation_mj.outputs import metrics, output, plots
-from formation_mj.control.controller import YAW_LAWS
 from formation_mj.config.scene import SceneError, load_scene
+from formation_mj.errors import PlantError
+from formation_mj.control.controller import YAW_LAWS
+from formation_mj.outputs import metrics, output, plots
 
 __all__ = ["main"]
 
@@ -349,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"formation-mj: error: cannot render: {exc}", file=sys.stderr)
                 return 3
         return args.func(args)
-    except SceneError as exc:
+    except (SceneError, PlantError) as exc:
         print(f"formation-mj: error: {exc}", file=sys.stderr)
         return 2
 

@@ -9,14 +9,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from formation_mj.control.controller import ControllerSingularity, singularity_message
-from formation_mj.dynamics.disturbances import DisturbanceField
-from formation_mj.control.leader import LeaderAutopilot
-from formation_mj.native import header
-from formation_mj.control.network import NetworkController
-from formation_mj.plants.base import Plant, PlantDiverged
-from formation_mj.control.reference import SPEED_SINGULARITY, ReferenceSingularity
 from formation_mj.config.scene import Scene
+from formation_mj.control.controller import ControllerSingularity, singularity_message
+from formation_mj.control.leader import LeaderAutopilot
+from formation_mj.control.network import NetworkController
+from formation_mj.control.reference import SPEED_SINGULARITY, ReferenceSingularity
+from formation_mj.dynamics.disturbances import DisturbanceField
+from formation_mj.native import header
+from formation_mj.plants.base import Plant, PlantDiverged
 
 __all__ = ["Trajectory", "RunResult", "network_controller", "make_plant", "run", "PLANTS"]
 

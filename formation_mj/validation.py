@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj import simulation
-from formation_mj.outputs import metrics
 from formation_mj.config.scene import Scene
+from formation_mj.outputs import metrics
 from formation_mj.simulation import RunResult
 
 __all__ = ["compare", "validate", "VALIDATED_PLANTS"]

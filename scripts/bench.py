@@ -115,8 +115,8 @@ def paper_figures(quick: bool) -> dict:
 
 def accuracy_figures() -> dict:
     from formation_mj import simulation
-    from formation_mj.outputs import metrics
     from formation_mj.config.scene import load_scene
+    from formation_mj.outputs import metrics
 
     default = load_scene(SCENE)
     finer = load_scene(SCENE, (f"simulation.physics_step_s={default.simulation.physics_step / 10}",))

@@ -60,8 +60,8 @@ def _peaks(summary: dict) -> dict[str, float]:
 def random_start(job: tuple[str, bool, int, int | None]) -> dict:
     """One random start: settle time (None: not settled by 120 s), divergence, peaks."""
     from formation_mj import simulation
-    from formation_mj.outputs import metrics
     from formation_mj.campaigns.campaign import load_campaign
+    from formation_mj.outputs import metrics
 
     law, limited, index, seed = job
     campaign = load_campaign(CAMPAIGN)
@@ -76,9 +76,9 @@ def random_start(job: tuple[str, bool, int, int | None]) -> dict:
 def fleet(job: tuple[str, str]) -> dict:
     """One generated 100-vessel fleet: each follower's settle time."""
     from formation_mj import simulation
-    from formation_mj.outputs import metrics
     from formation_mj.config.generate import FleetSpec, fleet_scene
     from formation_mj.config.scene import parse_scene
+    from formation_mj.outputs import metrics
 
     law, topology = job
     spec = FleetSpec(vessels=100, topology=topology, duration=HORIZONS[-1], initial_error=1.0, heading_error=30.0,
@@ -97,8 +97,8 @@ def fleet(job: tuple[str, str]) -> dict:
 def paper(law: str) -> dict:
     """The paper scene under one law: settle time, fluid-plant errors, engine agreement."""
     from formation_mj import simulation
-    from formation_mj.outputs import metrics
     from formation_mj.config.scene import load_scene
+    from formation_mj.outputs import metrics
 
     scene = load_scene(SCENE, tuple(f"{k}={json.dumps(v)}" for k, v in LAWS[law].items()))
     runs = {"native": simulation.run(scene, "mujoco", engine="native"),

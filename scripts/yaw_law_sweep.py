@@ -14,8 +14,8 @@ import argparse
 from pathlib import Path
 
 from formation_mj import simulation
-from formation_mj.outputs import metrics
 from formation_mj.config.scene import load_scene
+from formation_mj.outputs import metrics
 
 SCENE = Path(__file__).resolve().parents[1] / "scenes" / "paper_triangle.toml"
 ROWS = [  # epsilon, M, G, sigma

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from formation_mj.config.scene import Scene, parse_scene
 from formation_mj.control.broadcast import make_broadcast
 from formation_mj.control.controller import error_terms
-from formation_mj.dynamics.disturbances import DisturbanceField
 from formation_mj.control.reference import ReferenceGenerator
-from formation_mj.config.scene import Scene, parse_scene
+from formation_mj.dynamics.disturbances import DisturbanceField
 from formation_mj.dynamics.vessel import derivative
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,8 +12,8 @@ import pytest
 
 from formation_mj import simulation
 from formation_mj.campaigns.campaign import load_campaign
-from formation_mj.cli import main
 from formation_mj.campaigns.runner import read_records, run_campaign
+from formation_mj.cli import main
 from helpers import PAPER_SCENE, ROOT
 
 CAMPAIGN = f"""

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from formation_mj import simulation
-from formation_mj.outputs import metrics
 from formation_mj.dynamics.disturbances import DisturbanceField, DisturbanceSpec
+from formation_mj.outputs import metrics
 from formation_mj.plants.model import ModelPlant
 from formation_mj.plants.mujoco_plant import MujocoPlant
 from helpers import paper_scene
@@ -65,10 +65,10 @@ def test_a_vessel_at_rest_in_the_water_follows_a_sheared_oscillating_current(pla
 
 
 def test_mujoco_fluid_refuses_a_sheared_current():
-    from formation_mj.config.scene import SceneError
+    from formation_mj.errors import PlantError
 
     scene = paper_scene(lambda d: d.update(current={"gradient_per_s": [0.0, 0.01, 0.0, 0.0]}))
-    with pytest.raises(SceneError, match="current.gradient_per_s"):
+    with pytest.raises(PlantError, match="current.gradient_per_s"):
         simulation.make_plant(scene, "mujoco-fluid")
 
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from formation_mj import simulation
-from formation_mj.outputs import metrics
 from formation_mj.cli import main
 from formation_mj.config.generate import FORMATIONS, TOPOLOGIES, FleetSpec, fleet_scene, links, slots
 from formation_mj.config.scene import load_scene, parse_scene
 from formation_mj.dynamics.vessel import ParameterError
+from formation_mj.outputs import metrics
 from helpers import HAS_COMPILER, ROOT
 
 

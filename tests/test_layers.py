@@ -7,6 +7,7 @@ import formation_mj
 
 PACKAGE = Path(formation_mj.__file__).parent
 LAYERS = [  # lowest first; a module may import its own layer and those below
+    {"errors"},
     {"dynamics"},
     {"control"},
     {"native"},
@@ -62,3 +63,19 @@ def test_the_public_names_are_importable_from_the_package():
     assert callable(run) and callable(load_scene)
     assert {"Gains", "load_scene", "run", "VesselModel"} <= set(formation_mj.__all__)
     assert all(obj is not None for obj in (FollowerController, Gains, RunResult, SceneError, Trajectory, VesselModel))
+
+
+def test_every_error_shares_one_base_and_a_parameter_error_names_its_field():
+    from formation_mj import errors
+    from formation_mj.control.controller import Gains
+    from formation_mj.errors import FormationError, ParameterError
+
+    classes = [getattr(errors, name) for name in errors.__all__]
+    assert all(issubclass(c, FormationError) for c in classes) and len(classes) >= 9
+    try:
+        Gains(k2=-1.0)
+    except FormationError as exc:
+        assert isinstance(exc, (ParameterError, ValueError)) and exc.field == "k2"
+        assert str(exc) == "k2 must be positive, got -1.0" and exc.problem == "must be positive, got -1.0"
+    else:
+        raise AssertionError("Gains(k2=-1) was accepted")

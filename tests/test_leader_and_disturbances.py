@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from formation_mj.dynamics.disturbances import DisturbanceField, DisturbanceSpec
 from formation_mj.control.leader import LeaderSchedule, Segment
+from formation_mj.dynamics.disturbances import DisturbanceField, DisturbanceSpec
 from formation_mj.dynamics.vessel import ParameterError
 from helpers import paper_scene
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from formation_mj import simulation
-from formation_mj.outputs import metrics
-from formation_mj.plants.mjcf import WORLD, compile_scene
-from formation_mj.plants.base import PlantDiverged
-from formation_mj.plants.mujoco_plant import MujocoPlant
 from formation_mj.config.scene import load_scene
+from formation_mj.outputs import metrics
+from formation_mj.plants.base import PlantDiverged
+from formation_mj.plants.mjcf import WORLD, compile_scene
+from formation_mj.plants.mujoco_plant import MujocoPlant
 from formation_mj.validation import validate
 from helpers import ROOT, paper_scene
 

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from formation_mj import native, simulation
+from formation_mj.errors import PlantError
 from formation_mj.outputs import metrics
 from formation_mj.plants.mujoco_plant import MujocoPlant, resolve_engine
-from formation_mj.config.scene import SceneError
 from helpers import HAS_COMPILER, every_disturbance, paper_scene
 
 pytestmark = pytest.mark.skipif(not HAS_COMPILER, reason="no C compiler: native engine unavailable")
@@ -243,12 +243,12 @@ def test_an_unwritable_cache_is_reported_and_auto_falls_back(monkeypatch, tmp_pa
         native.load.cache_clear()
 
 
-def test_a_scene_that_demands_the_native_engine_where_it_cannot_build_is_a_scene_error(monkeypatch):
+def test_a_scene_that_demands_the_native_engine_where_it_cannot_build_is_a_plant_error(monkeypatch):
     monkeypatch.setenv("FORMATION_MJ_NATIVE", "0")
     native.load.cache_clear()
     try:
         scene = paper_scene(lambda d: d["simulation"].update(duration_s=0.5, engine="native"))
-        with pytest.raises(SceneError, match=r"simulation.engine: native engine unavailable: disabled"):
+        with pytest.raises(PlantError, match=r"simulation.engine: native engine unavailable: disabled"):
             simulation.run(scene, "mujoco")
     finally:
         native.load.cache_clear()

@@ -3,8 +3,8 @@
 import dataclasses
 
 from formation_mj.control.controller import YAW_LAWS, Gains
-from formation_mj.native import header, structs
 from formation_mj.control.reference import LOW_SPEED
+from formation_mj.native import header, structs
 from formation_mj.simulation import NativeStatus
 
 

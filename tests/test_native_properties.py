@@ -20,12 +20,12 @@ from formation_mj import native
 from formation_mj.control import draws
 from formation_mj.control.broadcast import make_broadcast
 from formation_mj.control.controller import YAW_LAWS, ControllerSingularity, Gains
-from formation_mj.dynamics.disturbances import DisturbanceField
-from formation_mj.plants.mjcf import compile_scene
-from formation_mj.native.structs import LOW_SPEED_CODES, pack_forces, pack_loop
 from formation_mj.control.reference import LOW_SPEED, ReferenceOptions, ReferenceSingularity, feasible_motion
-from formation_mj.simulation import NativeStatus, network_controller
+from formation_mj.dynamics.disturbances import DisturbanceField
 from formation_mj.dynamics.vessel import body_acceleration, body_acceleration_jacobian
+from formation_mj.native.structs import LOW_SPEED_CODES, pack_forces, pack_loop
+from formation_mj.plants.mjcf import compile_scene
+from formation_mj.simulation import NativeStatus, network_controller
 from helpers import HAS_COMPILER, every_disturbance, paper_scene
 
 pytestmark = pytest.mark.skipif(not HAS_COMPILER, reason="no C compiler: native engine unavailable")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from formation_mj import simulation
-from formation_mj.outputs import metrics
 from formation_mj.cli import main
+from formation_mj.outputs import metrics
 from helpers import PAPER_SCENE, paper_scene
 
 

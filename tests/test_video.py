@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from formation_mj import simulation
-from formation_mj.outputs import gl
 from formation_mj.cli import main
+from formation_mj.outputs import gl
 from formation_mj.plants.mjcf import PALETTE
 from helpers import PAPER_SCENE, paper_scene
 

@@ -61,23 +61,23 @@ class FleetSpec:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.vessels, int) and self.vessels >= 2):
-            raise ParameterError(f"vessels must be an integer >= 2, got {self.vessels!r}")
+            raise ParameterError(f"must be an integer >= 2, got {self.vessels!r}", field="vessels")
         if self.formation not in FORMATIONS:
-            raise ParameterError(f"formation must be one of {', '.join(FORMATIONS)}, got {self.formation!r}")
+            raise ParameterError(f"must be one of {', '.join(FORMATIONS)}, got {self.formation!r}", field="formation")
         if self.topology not in TOPOLOGIES:
-            raise ParameterError(f"topology must be one of {', '.join(TOPOLOGIES)}, got {self.topology!r}")
+            raise ParameterError(f"must be one of {', '.join(TOPOLOGIES)}, got {self.topology!r}", field="topology")
         if not self.types or any(t not in ("linear", "nonlinear") for t in self.types):
-            raise ParameterError(f"types must be a non-empty list of 'linear' and 'nonlinear', got {self.types!r}")
+            raise ParameterError(f"must be a non-empty list of 'linear' and 'nonlinear', got {self.types!r}", field="types")
         if self.yaw_law not in YAW_LAWS:
-            raise ParameterError(f"yaw_law must be one of {', '.join(YAW_LAWS)}, got {self.yaw_law!r}")
+            raise ParameterError(f"must be one of {', '.join(YAW_LAWS)}, got {self.yaw_law!r}", field="yaw_law")
         if not (isinstance(self.branching, int) and self.branching >= 1):
-            raise ParameterError(f"branching must be an integer >= 1, got {self.branching!r}")
+            raise ParameterError(f"must be an integer >= 1, got {self.branching!r}", field="branching")
         for name in ("spacing", "duration"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ParameterError(f"{name} must be positive, got {getattr(self, name)!r}")
+                raise ParameterError(f"must be positive, got {getattr(self, name)!r}", field=name)
         for name in ("initial_error", "heading_error"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
-                raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+                raise ParameterError(f"must be >= 0, got {getattr(self, name)!r}", field=name)
 
 
 def slots(spec: FleetSpec) -> np.ndarray:

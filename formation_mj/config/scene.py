@@ -18,13 +18,14 @@ from typing import Any
 import numpy as np
 
 from formation_mj.control.controller import Gains
-from formation_mj.dynamics.current import Current
-from formation_mj.dynamics.disturbances import DisturbanceSpec
 from formation_mj.control.leader import LeaderSchedule, Segment
 from formation_mj.control.network import NetworkFaults
 from formation_mj.control.reference import ReferenceOptions
 from formation_mj.control.topology import Link, Topology, TopologyError
+from formation_mj.dynamics.current import Current
+from formation_mj.dynamics.disturbances import DisturbanceSpec
 from formation_mj.dynamics.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
+from formation_mj.errors import SceneError
 
 __all__ = [
     "LeaderSpec",
@@ -45,10 +46,6 @@ INTEGRATORS = ("rk4", "adaptive")
 ENGINES = ("auto", "native", "python")  # formation_mj.plants.mujoco_plant
 GAIN_KEYS = ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3")  # required: the paper's gains
 LAW_KEYS = ("epsilon", "psi_ratio_bound", "yaw_gain_bound", "sway_gain", "slope_scale", "target_bound")
-
-
-class SceneError(ValueError):
-    """A scene file is unusable: ``file: key: problem``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -275,13 +272,13 @@ def _build(table: TomlTable, name: str | None, factory, *args):
     """Call a validating constructor; report its ParameterError against the table."""
     try:
         return factory(*args)
-    except (ParameterError, TopologyError) as exc:
-        message = str(exc)
-        first, _, rest = message.partition(" ")
-        keys = [k for k in sorted(table.used) if k == first or k.startswith(first + "_")]
-        if name is None and keys:
-            raise table.error(rest, keys[0]) from None
-        raise table.error(message, name) from None
+    except ParameterError as exc:
+        keys = [k for k in sorted(table.used) if exc.field and (k == exc.field or k.startswith(exc.field + "_"))]
+        if name is None and keys:  # the scene key that set the field (e.g. k1, or speed_scale_m_s)
+            raise table.error(exc.problem, keys[0]) from None
+        raise table.error(str(exc), name) from None
+    except TopologyError as exc:
+        raise table.error(str(exc), name) from None
 
 
 def _positive(table: TomlTable, name: str, kind: str = "float", default: Any = dataclasses.MISSING) -> float:

@@ -54,16 +54,13 @@ from formation_mj.control.broadcast import Broadcast, make_broadcast
 from formation_mj.control.reference import Reference, ReferenceGenerator, ReferenceOptions
 from formation_mj.control.topology import Link
 from formation_mj.dynamics.vessel import ParameterError, VesselModel, body_acceleration
+from formation_mj.errors import ControllerSingularity
 
 __all__ = ["Gains", "ControlOutput", "ControllerSingularity", "FollowerController", "error_terms",
            "yaw_target", "YAW_LAWS"]
 
 YAW_LAWS = ("literal", "bounded", "backstepping")
 _REGULARISERS = ("epsilon", "psi_ratio_bound", "yaw_gain_bound")
-
-
-class ControllerSingularity(ArithmeticError):
-    """The literal law (23) would divide by z3 == 0."""
 
 
 def singularity_message(cross: float) -> str:
@@ -95,18 +92,18 @@ class Gains:
 
     def __post_init__(self) -> None:
         if self.yaw_law not in YAW_LAWS:
-            raise ParameterError(f"yaw_law must be one of {', '.join(map(repr, YAW_LAWS))}, got {self.yaw_law!r}")
+            raise ParameterError(f"must be one of {', '.join(map(repr, YAW_LAWS))}, got {self.yaw_law!r}", field="yaw_law")
         for field in dataclasses.fields(self):
             if field.name == "yaw_law":
                 continue
             value = getattr(self, field.name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise ParameterError(f"{field.name} must be a finite number, got {value!r}")
+                raise ParameterError(f"must be a finite number, got {value!r}", field=field.name)
             if field.name in _REGULARISERS:
                 if value < 0:
-                    raise ParameterError(f"{field.name} must be >= 0, got {value!r}")
+                    raise ParameterError(f"must be >= 0, got {value!r}", field=field.name)
             elif value <= 0:
-                raise ParameterError(f"{field.name} must be positive, got {value!r}")
+                raise ParameterError(f"must be positive, got {value!r}", field=field.name)
 
     @property
     def law_parameters(self) -> dict[str, float]:

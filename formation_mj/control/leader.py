@@ -58,12 +58,11 @@ class LeaderSchedule:
         if not self.segments:
             raise ParameterError("the leader needs at least one segment")
         if not (math.isfinite(self.transition) and self.transition > 0):
-            raise ParameterError(f"transition_s must be positive, got {self.transition!r}")
+            raise ParameterError(f"must be positive, got {self.transition!r}", field="transition_s")
         for k, seg in enumerate(self.segments):
             if not (math.isfinite(seg.duration) and seg.duration >= self.transition):
-                raise ParameterError(
-                    f"segment {k}: duration_s must be finite and >= transition_s ({self.transition}), got {seg.duration!r}"
-                )
+                raise ParameterError(f"segment {k}: duration_s must be finite and >= transition_s ({self.transition}), "
+                                     f"got {seg.duration!r}")
             if not (math.isfinite(seg.surge_speed) and math.isfinite(seg.yaw_rate)):
                 raise ParameterError(f"segment {k}: speeds must be finite")
 
@@ -95,7 +94,7 @@ class LeaderAutopilot:
 
     def __init__(self, model: VesselModel, schedule: LeaderSchedule, gain: float):
         if not (math.isfinite(gain) and gain > 0):
-            raise ParameterError(f"autopilot_gain_per_s must be positive, got {gain!r}")
+            raise ParameterError(f"must be positive, got {gain!r}", field="autopilot_gain_per_s")
         self.model = model
         self.schedule = schedule
         self.gain = gain  # 1/s

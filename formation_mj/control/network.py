@@ -50,11 +50,11 @@ class NetworkFaults:
 
         for name in ("position_noise", "velocity_noise"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
-                raise ParameterError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+                raise ParameterError(f"must be >= 0, got {getattr(self, name)!r}", field=name)
         if self.delay_steps < 0:
-            raise ParameterError(f"delay_steps must be >= 0, got {self.delay_steps!r}")
+            raise ParameterError(f"must be >= 0, got {self.delay_steps!r}", field="delay_steps")
         if not 0.0 <= self.loss_probability < 1.0:
-            raise ParameterError(f"loss_probability must be in [0, 1), got {self.loss_probability!r}")
+            raise ParameterError(f"must be in [0, 1), got {self.loss_probability!r}", field="loss_probability")
 
     @property
     def perfect(self) -> bool:

@@ -45,6 +45,7 @@ import numpy as np
 from formation_mj.control.broadcast import Broadcast, lift, weighted_heading
 from formation_mj.control.topology import Link
 from formation_mj.dynamics.vessel import ParameterError, VesselModel
+from formation_mj.errors import ReferenceSingularity
 
 __all__ = ["ReferenceOptions", "Reference", "ReferenceGenerator", "ReferenceSingularity", "feasible_motion"]
 
@@ -52,10 +53,6 @@ LOW_SPEED = ("literal", "regularized", "bounded")
 LOW_SPEED_ACTIVE_FRACTION = 0.01
 SPEED_SINGULARITY = ("reference surge speed vx_bar is exactly zero: (12) has no solution for omega_bar "
                      "under the literal low-speed treatment (use low_speed = 'regularized')")
-
-
-class ReferenceSingularity(ArithmeticError):
-    """The literal reference (12) divides by a zero reference surge speed."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,15 +66,14 @@ class ReferenceOptions:
 
     def __post_init__(self) -> None:
         if self.low_speed not in LOW_SPEED:
-            raise ParameterError(f"low_speed must be one of {', '.join(map(repr, LOW_SPEED))}, got {self.low_speed!r}")
+            raise ParameterError(f"must be one of {', '.join(map(repr, LOW_SPEED))}, got {self.low_speed!r}", field="low_speed")
         if not (math.isfinite(self.max_yaw_rate) and self.max_yaw_rate > 0):
-            raise ParameterError(f"max_yaw_rate must be positive and finite, got {self.max_yaw_rate!r}")
+            raise ParameterError(f"must be positive and finite, got {self.max_yaw_rate!r}", field="max_yaw_rate")
         if self.initial_heading not in ("neighbours", "own", "motion"):
-            raise ParameterError(
-                f"initial_heading must be 'neighbours', 'own' or 'motion', got {self.initial_heading!r}"
-            )
+            raise ParameterError(f"must be 'neighbours', 'own' or 'motion', got {self.initial_heading!r}",
+                                 field="initial_heading")
         if not (math.isfinite(self.speed_scale) and self.speed_scale > 0):
-            raise ParameterError(f"speed_scale must be positive and finite, got {self.speed_scale!r}")
+            raise ParameterError(f"must be positive and finite, got {self.speed_scale!r}", field="speed_scale")
 
 
 @dataclasses.dataclass(frozen=True)

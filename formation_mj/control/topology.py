@@ -13,23 +13,12 @@ from collections import deque
 
 import numpy as np
 
+from formation_mj.errors import TopologyError
+
 __all__ = ["Link", "Topology", "TopologyError"]
 
 WEIGHT_SUM_TOLERANCE = 1e-9
 OFFSET_CYCLE_TOLERANCE_M = 1e-9
-
-
-class TopologyError(ValueError):
-    """The communication graph is unusable; the message says why.
-
-    Attributes:
-        link: index of the offending link, or None for a whole-graph problem.
-        field: the offending field of that link ("weight", "offset", ...), or None.
-    """
-
-    def __init__(self, message: str, link: int | None = None, field: str | None = None):
-        super().__init__(message)
-        self.link, self.field = link, field
 
 
 @dataclasses.dataclass(frozen=True)

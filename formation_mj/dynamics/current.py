@@ -29,7 +29,7 @@ class Current:
 
     def __post_init__(self) -> None:
         if any(self.amplitude) and not (math.isfinite(self.period) and self.period > 0):
-            raise ParameterError(f"period_s must be positive for an oscillating current, got {self.period!r}")
+            raise ParameterError(f"must be positive for an oscillating current, got {self.period!r}", field="period_s")
 
     @property
     def zero(self) -> bool:

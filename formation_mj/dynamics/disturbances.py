@@ -45,18 +45,18 @@ class DisturbanceSpec:
 
     def __post_init__(self) -> None:
         if self.axis not in AXES:
-            raise ParameterError(f"axis must be one of {', '.join(AXES)}, got {self.axis!r}")
+            raise ParameterError(f"must be one of {', '.join(AXES)}, got {self.axis!r}", field="axis")
         if self.kind not in KINDS:
-            raise ParameterError(f"kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+            raise ParameterError(f"must be one of {', '.join(KINDS)}, got {self.kind!r}", field="kind")
         for name in ("bound", "frequency_hz", "phase", "start", "duration"):
             if not math.isfinite(getattr(self, name)):
-                raise ParameterError(f"{name} must be finite")
+                raise ParameterError("must be finite", field=name)
         if self.kind in ("sinusoid", "random") and self.bound < 0:
-            raise ParameterError(f"bound must be >= 0 for a {self.kind}, got {self.bound!r}")
+            raise ParameterError(f"must be >= 0 for a {self.kind}, got {self.bound!r}", field="bound")
         if self.kind in ("sinusoid", "random") and self.frequency_hz <= 0:
-            raise ParameterError(f"frequency_hz must be positive for a {self.kind}")
+            raise ParameterError(f"must be positive for a {self.kind}", field="frequency_hz")
         if self.kind == "gust" and self.duration <= 0:
-            raise ParameterError("duration_s must be positive for a gust")
+            raise ParameterError("must be positive for a gust", field="duration_s")
 
 
 class DisturbanceField:

@@ -19,6 +19,8 @@ import math
 
 import numpy as np
 
+from formation_mj.errors import ParameterError
+
 __all__ = [
     "Inertia",
     "LinearDamping",
@@ -34,19 +36,15 @@ __all__ = [
 ]
 
 
-class ParameterError(ValueError):
-    """A physical parameter is invalid; the message names the field."""
-
-
 def _require(name: str, value: float, *, positive: bool) -> None:
     if not isinstance(value, (int, float)) or isinstance(value, bool):
-        raise ParameterError(f"{name} must be a number, got {value!r}")
+        raise ParameterError(f"must be a number, got {value!r}", field=name)
     if not math.isfinite(value):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
+        raise ParameterError(f"must be finite, got {value!r}", field=name)
     if positive and value <= 0:
-        raise ParameterError(f"{name} must be positive, got {value!r}")
+        raise ParameterError(f"must be positive, got {value!r}", field=name)
     if not positive and value < 0:
-        raise ParameterError(f"{name} must be non-negative, got {value!r}")
+        raise ParameterError(f"must be non-negative, got {value!r}", field=name)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,9 +101,7 @@ class PowerDamping:
             value = getattr(self, name)
             _require(name, value, positive=True)
             if value < 1.0:
-                raise ParameterError(
-                    f"{name} must be >= 1 (the model must be locally Lipschitz), got {value!r}"
-                )
+                raise ParameterError(f"must be >= 1 (the model must be locally Lipschitz), got {value!r}", field=name)
 
     @property
     def exponents(self) -> tuple[float, float, float]:
@@ -129,11 +125,10 @@ class VesselModel:
 
     def __post_init__(self) -> None:
         if not isinstance(self.inertia, Inertia):
-            raise ParameterError(f"inertia must be an Inertia, got {type(self.inertia).__name__}")
+            raise ParameterError(f"must be an Inertia, got {type(self.inertia).__name__}", field="inertia")
         if not isinstance(self.damping, (LinearDamping, PowerDamping)):
-            raise ParameterError(
-                f"damping must be LinearDamping or PowerDamping, got {type(self.damping).__name__}"
-            )
+            raise ParameterError(f"must be LinearDamping or PowerDamping, got {type(self.damping).__name__}",
+                                 field="damping")
         if not self.inertia.eta > 0:
             raise ParameterError("Assumption 1 violated: eta = m11/m22 must be positive")
 

@@ -25,16 +25,14 @@ import tempfile
 import threading
 from pathlib import Path
 
+from formation_mj.errors import NativeUnavailable
+
 __all__ = ["NativeUnavailable", "load", "mujoco_library", "timers_off", "SOURCE"]
 
 SOURCE = Path(__file__).with_name("fleet.c")
 HEADER = Path(__file__).with_name("fleet.h")  # the structs and codes shared with Python (native.header)
 # no FMA contraction and no fast-math: the same rounding as numpy's double arithmetic
 FLAGS = ("-O2", "-std=gnu11", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
-
-
-class NativeUnavailable(RuntimeError):
-    """The compiled loop cannot be built or loaded here (the message says why)."""
 
 
 def _cache_dir() -> Path:

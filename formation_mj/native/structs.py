@@ -13,11 +13,11 @@ from ctypes import c_double, c_int, c_long, c_void_p
 import numpy as np
 
 from formation_mj.control.controller import YAW_LAWS
+from formation_mj.control.reference import LOW_SPEED
 from formation_mj.dynamics.current import Current
 from formation_mj.dynamics.disturbances import DisturbanceField
-from formation_mj.native import header
-from formation_mj.control.reference import LOW_SPEED
 from formation_mj.dynamics.vessel import VesselModel, coefficients
+from formation_mj.native import header
 
 __all__ = ["Coeffs", "Forces", "Loop", "Record", "Packed", "pack_forces", "pack_loop", "pack_record",
            "check_layout", "HEADINGS", "YAW_LAW_CODES", "LOW_SPEED_CODES", "GAIN_FIELDS"]

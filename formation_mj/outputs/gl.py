@@ -13,6 +13,8 @@ import os
 import subprocess
 import sys
 
+from formation_mj.errors import RenderingUnavailable
+
 __all__ = ["RenderingUnavailable", "select_backend", "DEFAULTED_ENV"]
 
 DEFAULTED_ENV = "_FORMATION_MJ_GL_DEFAULTED"  # marks MUJOCO_GL as our default, not the user's
@@ -21,10 +23,6 @@ INSTALL_HINT = (
     "install Mesa's EGL (Debian/Ubuntu: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1) "
     "or OSMesa (apt-get install libosmesa6); on a GPU node, the NVIDIA driver's EGL (libnvidia-egl)"
 )
-
-
-class RenderingUnavailable(RuntimeError):
-    """No OpenGL backend could start; the message says what to install."""
 
 
 def _starts(backend: str) -> tuple[bool, str]:

@@ -11,9 +11,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
+from formation_mj.control.topology import Topology  # noqa: E402
 from formation_mj.outputs.metrics import MANY_FOLLOWERS  # noqa: E402
 from formation_mj.simulation import Trajectory  # noqa: E402
-from formation_mj.control.topology import Topology  # noqa: E402
 
 __all__ = ["plot_paths", "plot_errors", "plot_overlay", "vessel_colours"]
 

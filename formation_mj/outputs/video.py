@@ -24,9 +24,9 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from formation_mj.config.scene import Scene
 from formation_mj.outputs.metrics import MANY_FOLLOWERS
 from formation_mj.plants.mjcf import CompiledScene, compile_scene, vessel_rgba
-from formation_mj.config.scene import Scene
 from formation_mj.simulation import Trajectory
 
 __all__ = ["VideoOptions", "FrameRenderer", "render_video", "CAMERAS"]

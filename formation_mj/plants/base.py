@@ -6,6 +6,8 @@ from typing import Protocol
 
 import numpy as np
 
+from formation_mj.errors import PlantDiverged
+
 __all__ = ["Plant", "PlantDiverged", "whole_steps"]
 
 
@@ -15,10 +17,6 @@ def whole_steps(duration: float, step: float) -> int:
     if n < 1 or abs(n * step - duration) > 1e-9 * duration:
         raise ValueError(f"duration {duration} s is not a whole multiple of the physics step {step} s")
     return n
-
-
-class PlantDiverged(RuntimeError):
-    """The plant's state became non-finite or the engine reported a problem."""
 
 
 class Plant(Protocol):

@@ -20,9 +20,9 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from formation_mj.plants.mjcf import compile_scene
 from formation_mj.config.scene import Scene
 from formation_mj.dynamics.vessel import VesselModel
+from formation_mj.plants.mjcf import compile_scene
 
 __all__ = ["FluidCalibration", "FluidFit", "calibrate"]
 

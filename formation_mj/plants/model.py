@@ -14,8 +14,8 @@ import numpy as np
 
 from formation_mj.dynamics.current import Current
 from formation_mj.dynamics.disturbances import DisturbanceField
-from formation_mj.plants.base import PlantDiverged, whole_steps
 from formation_mj.dynamics.vessel import VesselModel, body_acceleration, coefficients
+from formation_mj.plants.base import PlantDiverged, whole_steps
 
 __all__ = ["ModelPlant", "fleet_rhs"]
 

@@ -28,14 +28,15 @@ import ctypes
 import mujoco
 import numpy as np
 
+from formation_mj.config.scene import ENGINES, Scene
 from formation_mj.dynamics.disturbances import DisturbanceField
-from formation_mj.plants.fluid import calibrate
-from formation_mj.plants.mjcf import CompiledScene, compile_scene
+from formation_mj.dynamics.vessel import coefficients
+from formation_mj.errors import PlantError
 from formation_mj.plants.base import PlantDiverged, whole_steps
 from formation_mj.plants.callback import native_can_chain, native_forces, passive_forces
+from formation_mj.plants.fluid import calibrate
+from formation_mj.plants.mjcf import CompiledScene, compile_scene
 from formation_mj.plants.model import fleet_rhs
-from formation_mj.config.scene import ENGINES, Scene, SceneError
-from formation_mj.dynamics.vessel import coefficients
 
 __all__ = ["MujocoPlant", "resolve_engine"]
 
@@ -74,7 +75,7 @@ class MujocoPlant:
         try:
             self.engine, self.engine_note = resolve_engine(engine)
         except RuntimeError as exc:  # "native" asked for (scene or caller) and unavailable here
-            raise SceneError(f"{scene.path}: simulation.engine: native engine unavailable: {exc}") from None
+            raise PlantError(f"{scene.path}: simulation.engine: native engine unavailable: {exc}") from None
         self.fluid = fluid
         self.calibration = calibrate(scene) if fluid else None
         self.compiled = compiled or compile_scene(scene, fluid=self.calibration)
@@ -93,7 +94,7 @@ class MujocoPlant:
         self._steps = 0
         self.current = scene.current
         if fluid and not scene.current.uniform:
-            raise SceneError(f"{scene.path}: current.gradient_per_s: mujoco-fluid takes only a spatially "
+            raise PlantError(f"{scene.path}: current.gradient_per_s: mujoco-fluid takes only a spatially "
                              "uniform current (MuJoCo's wind)")
         self._stack: contextlib.ExitStack | None = None
         q0, v0 = scene.initial_state()
