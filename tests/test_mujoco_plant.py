@@ -211,3 +211,20 @@ def test_mujoco_fluid_still_forms_the_triangle():
 def test_world_file_is_where_the_compiler_expects_it():
     assert WORLD.is_file() and WORLD.parent.parent == ROOT / "models"
     assert isinstance(Path(WORLD), Path)
+
+
+def test_fluid_calibration_compiles_one_hull_per_type(monkeypatch):
+    """The fit needs each hull type alone: one single-vessel model per type, whatever the fleet."""
+    from formation_mj.plants import fluid, mjcf
+
+    calls = []
+    real = mjcf.compile_scene
+
+    def counting(scene, **kwargs):
+        calls.append(kwargs.get("vessels"))
+        return real(scene, **kwargs)
+
+    monkeypatch.setattr(fluid, "compile_scene", counting)
+    fit = fluid.calibrate(paper_scene())
+    assert calls == [(0,), (2,)]  # vessel 0 for the linear hull, vessel 2 for the nonlinear one
+    assert fit.viscosity > 0 and set(fit.fits) == {"linear", "nonlinear"}

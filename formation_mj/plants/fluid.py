@@ -78,20 +78,28 @@ def _paper_damping(model: VesselModel, v: np.ndarray) -> np.ndarray:
     return -d * np.abs(v) ** np.array(model.damping.exponents) * np.sign(v)
 
 
-def _fluid_forces(scene: Scene, coefs: np.ndarray, viscosity: float, vessel: int, v: np.ndarray) -> np.ndarray:
-    """qfrc_fluid of ``vessel`` at heading 0 for each body velocity in v (n, 3)."""
-    types = {t.type.name for t in scene.vessels}
-    compiled = compile_scene(scene, fluid=FluidCalibration(viscosity, {}), fluid_coefs={name: coefs for name in types})
-    model, data = compiled.model, mujoco.MjData(compiled.model)
-    data.qpos[compiled.qpos_index[vessel, 2]] = 0.0
-    out = np.empty_like(v)
-    dofs = compiled.dof_index[vessel]
-    for k, vel in enumerate(v):
-        data.qvel[:] = 0.0
-        data.qvel[dofs] = vel
-        mujoco.mj_forward(model, data)
-        out[k] = data.qfrc_fluid[dofs]
-    return out
+class _Hull:
+    """One vessel alone in MuJoCo with its fluid model on: qfrc_fluid for any coefficients."""
+
+    def __init__(self, scene: Scene, vessel: int):
+        name = scene.vessels[vessel].type.name
+        compiled = compile_scene(scene, fluid=FluidCalibration(0.0, {}), fluid_coefs={name: np.zeros(5)},
+                                 vessels=(vessel,))
+        self.model, self.data = compiled.model, mujoco.MjData(compiled.model)
+        self.dofs, self.geom = compiled.dof_index[0], compiled.hull_geom[0]
+        self.data.qpos[compiled.qpos_index[0, 2]] = 0.0
+
+    def forces(self, coefs: np.ndarray, viscosity: float, v: np.ndarray) -> np.ndarray:
+        """qfrc_fluid at heading 0 for each body velocity in v (n, 3)."""
+        self.model.geom_fluid[self.geom, 1:6] = coefs  # after the ellipsoid flag: blunt, slender, angular, Kutta, Magnus
+        self.model.opt.viscosity = viscosity
+        out = np.empty_like(v)
+        for k, vel in enumerate(v):
+            self.data.qvel[:] = 0.0
+            self.data.qvel[self.dofs] = vel
+            mujoco.mj_forward(self.model, self.data)
+            out[k] = self.data.qfrc_fluid[self.dofs]
+        return out
 
 
 def calibrate(scene: Scene) -> FluidCalibration:
@@ -102,9 +110,10 @@ def calibrate(scene: Scene) -> FluidCalibration:
     for t, type_name in enumerate(types):
         i = next(k for k, vessel in enumerate(scene.vessels) if vessel.type.name == type_name)
         target = _paper_damping(scene.vessels[i].plant_model, v)
-        base = _fluid_forces(scene, np.zeros(5), 0.0, i, v)
-        viscous = _fluid_forces(scene, np.zeros(5), 1.0, i, v) - base
-        drag = [_fluid_forces(scene, np.eye(5)[k], 0.0, i, v) - base for k in range(3)]
+        hull = _Hull(scene, i)  # one compilation per hull type, not the fleet once per basis force
+        base = hull.forces(np.zeros(5), 0.0, v)
+        viscous = hull.forces(np.zeros(5), 1.0, v) - base
+        drag = [hull.forces(np.eye(5)[k], 0.0, v) - base for k in range(3)]
         columns = np.zeros(v.shape + (1 + 3 * len(types),))
         columns[..., 0] = viscous
         for k in range(3):

@@ -80,10 +80,12 @@ def _vessel_spec(scene: Scene, i: int, fluid_coefs: dict[str, np.ndarray] | None
     return spec
 
 
-def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray] | None = None) -> CompiledScene:
+def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray] | None = None,
+                  vessels: tuple[int, ...] | None = None) -> CompiledScene:
     """Compile a scene; with ``fluid`` (a ``fluid.FluidCalibration``) MuJoCo's fluid model is on.
 
-    ``fluid_coefs`` overrides the calibration's per-type coefficients (for the fit itself).
+    ``fluid_coefs`` overrides the calibration's per-type coefficients (for the fit itself);
+    ``vessels`` compiles only those (scene indices; the CompiledScene's rows follow them).
     MuJoCo runs the pipeline while compiling, and a Python passive callback makes that
     fail, so any installed callback is lifted for the compilation and put back after.
     """
@@ -96,20 +98,21 @@ def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray
         world.option.density = scene.mujoco.fluid_density
         world.option.viscosity = fluid.viscosity
         fluid_coefs = fluid_coefs or fluid.coefficients
+    chosen = tuple(range(len(scene.vessels))) if vessels is None else vessels
     q0, _ = scene.initial_state()
-    for i, vessel in enumerate(scene.vessels):
+    for i in chosen:
         frame = world.worldbody.add_frame()
-        world.attach(_vessel_spec(scene, i, fluid_coefs), frame=frame, prefix=f"{vessel.name}/")
+        world.attach(_vessel_spec(scene, i, fluid_coefs), frame=frame, prefix=f"{scene.vessels[i].name}/")
     key = world.add_key()
     key.name = "initial"
-    key.qpos = q0.ravel().tolist()
+    key.qpos = q0[list(chosen)].ravel().tolist()
     previous = mujoco.get_mjcb_passive()
     mujoco.set_mjcb_passive(None)
     try:
         model = world.compile()
     finally:
         mujoco.set_mjcb_passive(previous)
-    names = scene.names
+    names = [scene.names[i] for i in chosen]
     joints = [[model.joint(f"{n}/{j}").id for j in ("x", "y", "yaw")] for n in names]
     bodies = np.array([model.body(f"{n}/vessel").id for n in names])
     return CompiledScene(
