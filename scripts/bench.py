@@ -9,7 +9,7 @@
    installed and switched off as the closed loop does.
 2. The default step's accuracy: settle time and final errors against a 10x finer step.
 3. The model plant's and the Python engine's real-time factors on the same scene.
-4. Scaling: generated wedge fleets over a tree (formation-mj generate) of N = 3 ... 300
+4. Scaling: generated wedge fleets over a star (formation-mj generate) of N = 3 ... 1000
    vessels: closed-loop time per step per vessel, and rollout's for the same model.
 5. Campaign throughput with 1 and 2 workers (random initial conditions).
 6. Rendering frames per second (scripts/bench_render.py).
@@ -34,7 +34,7 @@ import formation_mj  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "paper_triangle.toml"
 CAMPAIGN = ROOT / "scenes" / "campaigns" / "random_initial_conditions.toml"
-FLEETS = (3, 10, 30, 100, 300)
+FLEETS = (3, 10, 30, 100, 300, 1000)
 
 
 def best(function, repeats: int) -> float:
@@ -152,9 +152,9 @@ def fleet_figures(quick: bool) -> dict:
         values = [out[str(n)][key] for n in FLEETS if n >= 10]
         return max(values) / min(values)
 
-    return {"duration_s": duration, "fleets": out, "spread_10_to_300": spread("closed_loop_us_per_step_per_vessel"),
-            "rollout_spread_10_to_300": spread("rollout_us_per_step_per_vessel"),
-            "overhead_spread_10_to_300": spread("overhead_us_per_step_per_vessel")}
+    return {"duration_s": duration, "fleets": out, "spread_10_to_1000": spread("closed_loop_us_per_step_per_vessel"),
+            "rollout_spread_10_to_1000": spread("rollout_us_per_step_per_vessel"),
+            "overhead_spread_10_to_1000": spread("overhead_us_per_step_per_vessel")}
 
 
 def campaign_figures(quick: bool) -> dict:
@@ -224,9 +224,9 @@ def main() -> None:
               f"{row['rollout_us_per_step_per_vessel']:.2f}, overhead {row['overhead_us_per_step_per_vessel']:.2f}), "
               f"{row['real_time_factor']:.1f}x real time"
               + (" DIVERGED" if row["diverged"] else ""))
-    print(f"scaling: per-vessel time spread from N = 10 to 300: {f['spread_10_to_300']:.2f}x (target <= 1.5); "
-          f"MuJoCo's own rollout {f['rollout_spread_10_to_300']:.2f}x, our forces and controller on top of it "
-          f"{f['overhead_spread_10_to_300']:.2f}x")
+    print(f"scaling: per-vessel time spread from N = 10 to 1000: {f['spread_10_to_1000']:.2f}x (target <= 1.5); "
+          f"MuJoCo's own rollout {f['rollout_spread_10_to_1000']:.2f}x, our forces and controller on top of it "
+          f"{f['overhead_spread_10_to_1000']:.2f}x")
     c = figures["campaign"] = campaign_figures(args.quick)
     print(f"campaign of {c['runs']} runs of {c['run_duration_s']:g} s: {c['runs_per_s_1_workers']:.1f} runs/s with 1 "
           f"worker, {c['runs_per_s_2_workers']:.1f} with 2: {c['two_over_one_worker']:.2f}x (target >= 1.8)")

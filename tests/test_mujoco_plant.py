@@ -55,21 +55,28 @@ def test_every_scene_compiles_and_steps_without_warning(path, plant):
         assert not _no_warnings(engine.data)
 
 
-def test_compiled_scene_reads_mass_and_inertia_back_and_actuators_apply_scaled_inputs():
+def test_compiled_scene_reads_mass_and_inertia_back_and_the_surge_geometry_is_the_motors():
+    """The surge motor is replaced by its geometry (mjcf docstring): at any heading, the force
+    the plants apply per newton equals what MuJoCo's own site motor of the hull file gives."""
     scene = paper_scene()
     compiled = compile_scene(scene)
     for i, vessel in enumerate(scene.vessels):
         m = vessel.model.inertia
         np.testing.assert_array_equal(compiled.inertia[i], [m.m11, m.m11, m.m33])
+        hull = mujoco.MjModel.from_xml_path(str(vessel.type.mjcf))  # the motor as the file has it
+        hull_data = mujoco.MjData(hull)
+        for theta in (0.3, -1.2, 2.0):
+            hull_data.qpos[2], hull_data.ctrl[hull.actuator("surge").id] = theta, 1.0
+            mujoco.mj_forward(hull, hull_data)
+            fx, fy, mz = compiled.thrust[i]
+            c, s = np.cos(theta), np.sin(theta)
+            np.testing.assert_allclose(hull_data.qfrc_actuator, [c * fx - s * fy, s * fx + c * fy, mz], atol=1e-15)
     model, data = compiled.model, mujoco.MjData(compiled.model)
-    data.qpos[compiled.qpos_index[:, 2]] = [0.3, -1.2, 2.0]
-    tau = np.array([[0.5, -0.2], [1.0, 0.3], [-0.4, 0.7]])
-    data.ctrl[compiled.actuator_index] = tau * compiled.inertia[:, [0, 2]]
+    assert model.nu == len(scene.vessels)  # only the yaw motors are compiled
+    data.ctrl[compiled.yaw_actuator] = [0.2, -0.3, 0.7]
     mujoco.mj_forward(model, data)
-    for i, theta in enumerate([0.3, -1.2, 2.0]):
-        m11, m33 = compiled.inertia[i, 0], compiled.inertia[i, 2]
-        expected = [m11 * tau[i, 0] * np.cos(theta), m11 * tau[i, 0] * np.sin(theta), m33 * tau[i, 1]]
-        np.testing.assert_allclose(data.qfrc_actuator[compiled.dof_index[i]], expected, rtol=1e-13, atol=1e-15)
+    for i in range(3):
+        np.testing.assert_allclose(data.qfrc_actuator[compiled.dof_index[i]], [0, 0, [0.2, -0.3, 0.7][i]], atol=1e-15)
     # and the mass matrix is diag(m11, m11, m33) for every vessel
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)

@@ -79,7 +79,7 @@ def test_disturbances(lib, paper, t):
     scene, _ = paper
     field = DisturbanceField(scene.names, scene.disturbances, scene.simulation.seed)
     forces = pack_forces(np.zeros((3, 3), np.int32), np.zeros((3, 3), np.int32), np.ones((3, 3)), scene.plant_models,
-                         field, scene.current, False)
+                         field, scene.current, False, np.zeros((3, 3)), np.zeros(3))
     out = np.zeros((3, 3))
     lib.fm_probe_disturbance(forces.pointer, t, _ptr(out))
     np.testing.assert_allclose(out, field(t), rtol=1e-13, atol=1e-15)

@@ -128,6 +128,9 @@ static void add_forces(const fm_forces* f, const mjData* d, double* qfrc) {
       acc[2] = vdot[2];
     }
     for (int k = 0; k < 3; k++) qfrc[da[k]] += f->mass[3 * i + k] * acc[k];
+    const double* t = f->thrust_dir + 3 * i;  // the surge motor's force, world frame
+    double F = f->thrust[i], thrust[3] = {c * t[0] - s * t[1], s * t[0] + c * t[1], t[2]};
+    for (int k = 0; k < 3; k++) qfrc[da[k]] += F * thrust[k];
   }
 }
 
@@ -490,8 +493,11 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
     for (int j = 0; j < 2 * n; j++)
       if (!isfinite(tau[j])) return FM_BAD_INPUT;
     if (k == last) break;
-    for (int i = 0; i < n; i++)  // MujocoPlant.advance
-      for (int a = 0; a < 2; a++) d->ctrl[c->aadr[2 * i + a]] = c->gear[2 * i + a] * tau[2 * i + a];
+    for (int i = 0; i < n; i++) {  // MujocoPlant.advance
+      d->ctrl[c->aadr[i]] = c->gear[2 * i + 1] * tau[2 * i + 1];
+      double limit = c->surge_limit[i];
+      c->thrust[i] = fmin(fmax(c->gear[2 * i] * tau[2 * i], -limit), limit);
+    }
     if (c->wind) {
       double tw = c->physics_steps * c->step;
       for (int a = 0; a < 2; a++)

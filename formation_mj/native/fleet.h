@@ -45,7 +45,10 @@
   FIELD(DOUBLE2, cv0) \
   FIELD(DOUBLE4, cg) \
   FIELD(DOUBLE2, camp) \
-  FIELD(DOUBLE, cperiod)
+  FIELD(DOUBLE, cperiod) \
+  /* the hulls' surge motors (plants.mjcf: applied here, not compiled) */ \
+  FIELD(IN_DOUBLE, thrust_dir)  /* (n, 3) body-frame force x, y and moment z per newton */ \
+  FIELD(IN_DOUBLE, thrust)      /* (n,) held surge force, N */
 
 // The gains of controller.Gains that C reads, in this order (native/structs.py sets them by name)
 #define FM_GAIN_FIELDS(FIELD) \
@@ -93,8 +96,10 @@
   /* MuJoCo */ \
   FIELD(IN_INT, qadr) \
   FIELD(IN_INT, dadr) \
-  FIELD(IN_INT, aadr)           /* (n, 2) actuator ids */ \
+  FIELD(IN_INT, aadr)           /* (n,) yaw actuator ids */ \
   FIELD(IN_DOUBLE, gear)        /* (n, 2) nominal m11, m33 */ \
+  FIELD(OUT_DOUBLE, thrust)     /* (n,) held surge force, N: fm_forces' thrust */ \
+  FIELD(IN_DOUBLE, surge_limit) /* (n,) abs(surge force) limit, N (inf: none) */ \
   FIELD(INT, substeps) \
   FIELD(DOUBLE, step)           /* physics step, s */ \
   FIELD(INT, wind)              /* mujoco-fluid with a current: MuJoCo's wind, held per period */ \

@@ -84,6 +84,13 @@ class Packed:
 
 
 class _Keeper(list):
+    def share(self, array: np.ndarray) -> int:
+        """The address of ``array`` itself (C writes or reads it in place), kept alive here."""
+        if array.dtype != np.float64 or not array.flags.c_contiguous:
+            raise TypeError("a shared array must be C-contiguous float64")
+        self.append(array)
+        return array.ctypes.data
+
     def __call__(self, values, dtype=np.float64) -> int:
         """A C-contiguous copy of ``values`` kept alive here; returns its address."""
         array = np.ascontiguousarray(values, dtype=dtype)
@@ -98,9 +105,11 @@ def _coeffs(models: list[VesselModel], keep: _Keeper) -> Coeffs:
     return Coeffs(keep(m), keep(d), keep(alpha))
 
 
-def pack_forces(qadr, dadr, mass, plant_models, field: DisturbanceField, current: Current, fluid: bool) -> Packed:
+def pack_forces(qadr, dadr, mass, plant_models, field: DisturbanceField, current: Current, fluid: bool,
+                thrust_dir: np.ndarray, thrust: np.ndarray) -> Packed:
     """fm_forces of one MuJoCo plant: addresses (N, 3), body inertia (N, 3), the simulated
-    models, the disturbance field and the current."""
+    models, the disturbance field, the current, and the surge motors' geometry (N, 3) and
+    held force (N,), the latter shared: C reads the plant's own array."""
     keep = _Keeper()
     f = Forces()
     f.n = len(plant_models)
@@ -118,11 +127,13 @@ def pack_forces(qadr, dadr, mass, plant_models, field: DisturbanceField, current
     f.cg[:] = np.asarray(current.gradient, dtype=float).ravel()
     f.camp[:] = current.amplitude
     f.cperiod = current.period
+    f.thrust_dir, f.thrust = keep(thrust_dir), keep.share(thrust)
     return Packed(f, keep)
 
 
-def pack_loop(scene, compiled, fluid: bool) -> Packed:
-    """fm_loop of a scene's network controller on its compiled MuJoCo model, fresh state."""
+def pack_loop(scene, compiled, fluid: bool, thrust: np.ndarray | None = None) -> Packed:
+    """fm_loop of a scene's network controller on its compiled MuJoCo model, fresh state;
+    ``thrust`` is the plant's held surge force (N,), which the loop writes (zeros if None)."""
     keep = _Keeper()
     c = Loop()
     names = scene.names
@@ -152,8 +163,10 @@ def pack_loop(scene, compiled, fluid: bool) -> Packed:
     c.weight = keep([link.weight for link in flat])
     c.offset = keep([link.offset for link in flat])
     c.qadr, c.dadr = keep(compiled.qpos_index, np.int32), keep(compiled.dof_index, np.int32)
-    c.aadr = keep(compiled.actuator_index, np.int32)
+    c.aadr = keep(compiled.yaw_actuator, np.int32)
     c.gear = keep([[m.inertia.m11, m.inertia.m33] for m in scene.models])
+    c.thrust = keep.share(np.zeros(n) if thrust is None else thrust)
+    c.surge_limit = keep([v.type.surge_force_limit for v in scene.vessels])
     c.substeps, c.step = scene.simulation.substeps, scene.simulation.physics_step
     current = scene.current
     c.wind = int(fluid and not current.zero)

@@ -6,6 +6,15 @@ hull painted in the vessel's colour. Slide x, slide y and the yaw hinge sit at t
 origin, so ``qpos = (x, y, theta)`` and ``qvel`` is the world-frame velocity. Options:
 the scene's physics step, RK4, no gravity, autoreset off (a blow-up must be seen, not
 silently reset), contacts and constraints off unless the scene enables collisions, and fluid density/viscosity only for ``mujoco-fluid``.
+
+The hull's ``surge`` motor (a force through a site, along the body) is not compiled: MuJoCo
+computes a site transmission's moment arm as a dense row over every DOF of the model, so a
+fleet's surge motors cost actuators x DOFs per step (62 % of a 300-vessel step). Its
+geometry is read instead (``CompiledScene.thrust``: the body-frame force and yaw moment per
+newton, from the site's pose and the motor's gear) and the plants apply the held surge
+force in their passive-force callback at every RK4 stage, which is what the motor did,
+exactly, at a cost per vessel that does not grow with the fleet. The ``yaw`` motor (a
+joint transmission, already cheap) stays.
 """
 
 from __future__ import annotations
@@ -17,6 +26,7 @@ import mujoco
 import numpy as np
 
 from formation_mj.config.scene import Scene
+from formation_mj.errors import PlantError
 
 __all__ = ["CompiledScene", "compile_scene", "WORLD", "vessel_rgba"]
 
@@ -40,7 +50,8 @@ class CompiledScene:
         model: the MjModel.
         qpos_index: (N, 3) qpos addresses of (x, y, yaw) per vessel, scene order.
         dof_index: (N, 3) dof addresses.
-        actuator_index: (N, 2) actuator ids of (surge, yaw).
+        yaw_actuator: (N,) actuator id of each vessel's yaw motor.
+        thrust: (N, 3) body-frame (force x, force y, moment z) per newton of surge force.
         body_index: (N,) body ids.
         inertia: (N, 3) (m, m, izz) read back from the compiled model, kg and kg m^2.
         hull_geom: (N,) geom id of each hull ellipsoid (the fluid model's shape).
@@ -49,13 +60,33 @@ class CompiledScene:
     model: mujoco.MjModel
     qpos_index: np.ndarray
     dof_index: np.ndarray
-    actuator_index: np.ndarray
+    yaw_actuator: np.ndarray
+    thrust: np.ndarray
     body_index: np.ndarray
     inertia: np.ndarray
     hull_geom: np.ndarray
 
 
-def _vessel_spec(scene: Scene, i: int, fluid_coefs: dict[str, np.ndarray] | None) -> mujoco.MjSpec:
+def _rotate(quat, vector) -> np.ndarray:
+    out = np.zeros(3)
+    mujoco.mju_rotVecQuat(out, np.asarray(vector, dtype=float), np.asarray(quat, dtype=float))
+    return out
+
+
+def _thrust(spec: mujoco.MjSpec, mjcf: Path) -> np.ndarray:
+    """Body-frame (fx, fy, mz) per unit control of the hull's surge motor, which is then removed."""
+    motor = spec.actuator("surge")
+    if motor is None or motor.trntype != mujoco.mjtTrn.mjTRN_SITE:
+        raise PlantError(f"{mjcf}: the hull needs a motor named 'surge' acting through a site of its body")
+    site = spec.site(motor.target)
+    gear = np.asarray(motor.gear, dtype=float)
+    force = _rotate(site.quat, gear[:3])
+    moment = np.cross(np.asarray(site.pos, dtype=float), force) + _rotate(site.quat, gear[3:6])
+    spec.delete(motor)
+    return np.array([force[0], force[1], moment[2]])
+
+
+def _vessel_spec(scene: Scene, i: int, fluid_coefs: dict[str, np.ndarray] | None) -> tuple[mujoco.MjSpec, np.ndarray]:
     vessel = scene.vessels[i]
     spec = mujoco.MjSpec.from_file(str(vessel.type.mjcf))
     body = spec.body("vessel")
@@ -71,13 +102,12 @@ def _vessel_spec(scene: Scene, i: int, fluid_coefs: dict[str, np.ndarray] | None
     if fluid_coefs is not None:
         hull.fluid_ellipsoid = 1
         hull.fluid_coefs = list(fluid_coefs[vessel.type.name])
-    limits = (vessel.type.surge_force_limit, vessel.type.yaw_moment_limit)
-    for actuator, limit in zip(("surge", "yaw"), limits):
-        if np.isfinite(limit):
-            act = spec.actuator(actuator)
-            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.ctrlrange = [-limit, limit]
-    return spec
+    thrust = _thrust(spec, vessel.type.mjcf)  # the surge limit is applied where the force is (the plants)
+    if np.isfinite(vessel.type.yaw_moment_limit):
+        act = spec.actuator("yaw")
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = [-vessel.type.yaw_moment_limit, vessel.type.yaw_moment_limit]
+    return spec, thrust
 
 
 def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray] | None = None,
@@ -100,9 +130,12 @@ def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray
         fluid_coefs = fluid_coefs or fluid.coefficients
     chosen = tuple(range(len(scene.vessels))) if vessels is None else vessels
     q0, _ = scene.initial_state()
+    thrusts = []
     for i in chosen:
         frame = world.worldbody.add_frame()
-        world.attach(_vessel_spec(scene, i, fluid_coefs), frame=frame, prefix=f"{scene.vessels[i].name}/")
+        spec, thrust = _vessel_spec(scene, i, fluid_coefs)
+        world.attach(spec, frame=frame, prefix=f"{scene.vessels[i].name}/")
+        thrusts.append(thrust)
     key = world.add_key()
     key.name = "initial"
     key.qpos = q0[list(chosen)].ravel().tolist()
@@ -119,7 +152,8 @@ def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray
         model=model,
         qpos_index=np.array([[model.jnt_qposadr[j] for j in js] for js in joints]),
         dof_index=np.array([[model.jnt_dofadr[j] for j in js] for js in joints]),
-        actuator_index=np.array([[model.actuator(f"{n}/{a}").id for a in ("surge", "yaw")] for n in names]),
+        yaw_actuator=np.array([model.actuator(f"{n}/yaw").id for n in names]),
+        thrust=np.array(thrusts),
         body_index=bodies,
         inertia=np.stack([model.body_mass[bodies], model.body_mass[bodies], model.body_inertia[bodies, 2]], axis=1),
         hull_geom=np.array([model.geom(f"{n}/hull").id for n in names]),

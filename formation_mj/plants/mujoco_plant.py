@@ -4,15 +4,16 @@
 ``M * a`` where ``M = diag(m, m, izz)`` is read back from the compiled model and ``a`` is
 the generalized acceleration that model (1b) gives without the inputs
 (``plants.model.fleet_rhs`` with tau = 0: the paper's f_x, f_y, f_omega, the disturbances,
-and the rotating-frame terms ``omega x v`` that slide joints do not have). The two motors
-add ``m11 tau1`` along the body x axis and ``m33 tau2`` about z, which MuJoCo turns into the
-remaining ``(tau1 cos theta, tau1 sin theta, tau2)``. So MuJoCo's RK4 integrates exactly
-(1a)-(1b), in the same coordinates as the model plant.
+and the rotating-frame terms ``omega x v`` that slide joints do not have), and the held
+surge force ``m11 tau1`` along the body x axis (``CompiledScene.thrust``: the hull's surge
+motor, applied at every RK4 stage as the motor was); the yaw motor adds ``m33 tau2``
+about z. So MuJoCo's RK4 integrates exactly (1a)-(1b), in the same coordinates as the
+model plant.
 
 ``mujoco-fluid``: MuJoCo's ellipsoid fluid model on each hull (calibrated drag, its own
 velocity-dependent added-mass terms) supplies all hydrodynamics; the body has mass m11 in
 both surge and sway (MuJoCo applies no added-mass inertia) and yaw inertia m33; the
-callback adds only the disturbances, as forces ``m * delta``. The controller keeps its
+callback adds only the disturbances, as forces ``m * delta``, and the surge force. The controller keeps its
 nominal paper model: physics it was not designed on.
 
 ``engine``: ``"native"`` runs the callback in C (``formation_mj.native``, the same
@@ -86,7 +87,10 @@ class MujocoPlant:
         self.field = DisturbanceField(scene.names, scene.disturbances, scene.simulation.seed)
         self._qpos = self.compiled.qpos_index
         self._dof = self.compiled.dof_index
-        self._act = self.compiled.actuator_index
+        self._yaw = self.compiled.yaw_actuator
+        self._thrust_dir = self.compiled.thrust  # (N, 3) body-frame force and moment per newton
+        self._thrust = np.zeros(len(scene.names))  # held surge force, N (read by the callback, C or Python)
+        self._surge_limit = np.array([v.type.surge_force_limit for v in scene.vessels])
         self._mass = self.compiled.inertia  # (N, 3) read back from the compiled model
         # the controller commands force m11 tau1 and moment m33 tau2 with its nominal m11, m33
         self._gear = np.array([[m.inertia.m11, m.inertia.m33] for m in scene.models])
@@ -105,15 +109,14 @@ class MujocoPlant:
         )
 
     def __enter__(self) -> "MujocoPlant":
-        needs_callback = not (self.fluid and self.field.empty)  # the current: fluid model or fleet_rhs
         self._stack = contextlib.ExitStack()
-        if needs_callback and self.engine == "native":
+        if self.engine == "native":
             from formation_mj.native.structs import pack_forces
 
             self._forces = pack_forces(self._qpos, self._dof, self._mass, self.scene.plant_models, self.field,
-                                       self.current, self.fluid)
+                                       self.current, self.fluid, self._thrust_dir, self._thrust)
             self._stack.enter_context(native_forces(self.data, self._forces))
-        elif needs_callback:
+        else:
             self._stack.enter_context(passive_forces(self.data, self._passive))
         return self
 
@@ -135,6 +138,9 @@ class MujocoPlant:
             flow = None if self.current.zero else self.current(q[:, :2], qdot[:, :2], data.time)
             accel = fleet_rhs(self.coeffs, q, qdot, self._zero_tau, delta, flow)
         data.qfrc_passive[self._dof] += self._mass * accel
+        c, s, t = np.cos(q[:, 2]), np.sin(q[:, 2]), self._thrust_dir  # the surge motor's force, world frame
+        data.qfrc_passive[self._dof] += self._thrust[:, None] * np.stack(
+            [c * t[:, 0] - s * t[:, 1], s * t[:, 0] + c * t[:, 1], t[:, 2]], axis=1)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         q = self.data.qpos[self._qpos].copy()
@@ -147,7 +153,8 @@ class MujocoPlant:
         if self._stack is None:
             raise RuntimeError("use the plant as a context manager: with MujocoPlant(...) as plant")
         n = whole_steps(duration, self.step)
-        self.data.ctrl[self._act] = self._gear * tau
+        self.data.ctrl[self._yaw] = self._gear[:, 1] * tau[:, 1]
+        self._thrust[:] = np.clip(self._gear[:, 0] * tau[:, 0], -self._surge_limit, self._surge_limit)
         if self.fluid and not self.current.zero:  # MuJoCo's wind, held over the control period
             self.model.opt.wind[:2] = self.current(np.zeros((1, 2)), np.zeros((1, 2)), self.time)[0][0]
         self.data.time = self._steps * self.step
@@ -187,7 +194,7 @@ class MujocoPlant:
         if self._stack is None or self.engine != "native":
             raise RuntimeError("run_native needs the native engine, inside the plant's context")
         if getattr(self, "_loop", None) is None:
-            self._loop = pack_loop(self.scene, self.compiled, self.fluid)
+            self._loop = pack_loop(self.scene, self.compiled, self.fluid, self._thrust)
             self._loop.struct.physics_steps = self._steps
             self._mj_step = ctypes.cast(native.mujoco_library().mj_step, ctypes.c_void_p)
         if getattr(self, "_record_source", None) is not record:
