@@ -88,6 +88,11 @@ MUTANTS = (
     Mutant("held-message-not-stored", C, "memcpy(c->held + 7 * l, msg, sizeof(double) * 7), c->has_held[l] = 1;",
            "c->has_held[l] = 1;"),
     Mutant("splitmix-constant", C, "0xBF58476D1CE4E5B9ull", "0xBF58476D1CE4E5B8ull"),
+    # the surge motor applied by the callback
+    Mutant("thrust-rotation-sign", C, "thrust[3] = {c * t[0] - s * t[1], s * t[0] + c * t[1], t[2]}",
+           "thrust[3] = {c * t[0] - s * t[1], -s * t[0] + c * t[1], t[2]}"),
+    Mutant("surge-limit-ignored", C, "c->thrust[i] = fmin(fmax(c->gear[2 * i] * tau[2 * i], -limit), limit);",
+           "c->thrust[i] = c->gear[2 * i] * tau[2 * i];"),
     # the Python side of the mirror
     Mutant("mirror-fault-seed", MIRROR, "faults.loss_probability, faults.delay_steps, faults.seed",
            "faults.loss_probability, faults.delay_steps, faults.seed + 1"),
