@@ -9,8 +9,8 @@ from pathlib import Path
 
 from formation_mj import simulation
 from formation_mj.config.scene import SceneError, load_scene
-from formation_mj.errors import PlantError
 from formation_mj.control.controller import YAW_LAWS
+from formation_mj.errors import PlantError
 from formation_mj.outputs import metrics, output, plots
 
 __all__ = ["main"]
@@ -207,9 +207,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
     from formation_mj.plants import fluid
+    from formation_mj.plants.spec import plant_spec
 
     scene = load_scene(args.scene, tuple(args.set))
-    result = fluid.calibrate(scene)
+    result = fluid.calibrate(plant_spec(scene))
     speeds = scene.mujoco.calibration_speeds
     print(f"fluid calibration of {scene.path} over |vx| <= {speeds[0]} m/s, |vy| <= {speeds[1]} m/s, "
           f"|omega| <= {speeds[2]} rad/s (density {scene.mujoco.fluid_density} kg/m^3)")

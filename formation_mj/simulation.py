@@ -14,9 +14,9 @@ from formation_mj.control.controller import ControllerSingularity, singularity_m
 from formation_mj.control.leader import LeaderAutopilot
 from formation_mj.control.network import NetworkController
 from formation_mj.control.reference import SPEED_SINGULARITY, ReferenceSingularity
-from formation_mj.dynamics.disturbances import DisturbanceField
 from formation_mj.native import header
 from formation_mj.plants.base import Plant, PlantDiverged
+from formation_mj.plants.spec import plant_spec
 
 __all__ = ["Trajectory", "RunResult", "network_controller", "make_plant", "run", "PLANTS"]
 
@@ -108,21 +108,18 @@ def network_controller(scene: Scene) -> NetworkController:
 
 
 def make_plant(scene: Scene, plant: str, engine: str = "auto") -> Plant:
-    """Build the named plant for a scene (``engine``: see ``plants.mujoco_plant``)."""
-    q0, v0 = scene.initial_state()
-    field = DisturbanceField(scene.names, scene.disturbances, scene.simulation.seed)
-    sim = scene.simulation
+    """Build the named plant from a scene's plant spec (``engine``: see ``plants.mujoco_plant``)."""
+    if plant not in PLANTS:
+        raise ValueError(f"unknown plant {plant!r} (known: {', '.join(PLANTS)})")
+    spec = plant_spec(scene)
     if plant == "model":
         from formation_mj.plants.model import ModelPlant
 
-        return ModelPlant(
-            scene.plant_models, q0, v0, field, integrator=sim.integrator, step=sim.physics_step, rtol=sim.rtol,
-            atol=sim.atol, input_limits=scene.input_limits, input_gains=scene.input_gains, current=scene.current,
-        )
+        return ModelPlant(spec)
     if plant in ("mujoco", "mujoco-fluid"):
         from formation_mj.plants.mujoco_plant import MujocoPlant
 
-        return MujocoPlant(scene, fluid=plant == "mujoco-fluid", engine=engine)
+        return MujocoPlant(spec, fluid=plant == "mujoco-fluid", engine=engine)
     raise ValueError(f"unknown plant {plant!r} (known: {', '.join(PLANTS)})")
 
 
@@ -169,7 +166,7 @@ def run(
         native = getattr(engine_plant, "engine", "python") == "native"
         note = getattr(engine_plant, "engine_note", "")
         if native:
-            diverged, reason, k = _run_native(engine_plant, rec, steps, sim, report_every, progress)
+            diverged, reason, k = _run_native(engine_plant, scene, rec, steps, sim, report_every, progress)
         else:
             diverged, reason, k = _run_python(engine_plant, controller, rec, scene, report_every, progress)
     wall = clock.perf_counter() - start
@@ -220,11 +217,11 @@ def _run_python(engine, controller, rec, scene, report_every, progress) -> tuple
     return False, "", k
 
 
-def _run_native(engine, rec, steps, sim, report_every, progress) -> tuple[bool, str, int]:
+def _run_native(engine, scene, rec, steps, sim, report_every, progress) -> tuple[bool, str, int]:
     """The same loop in C (``MujocoPlant.run_native``), in chunks of ``report_every`` instants."""
     for k0 in range(0, steps + 1, report_every):
         k1 = min(k0 + report_every, steps + 1)
-        status, k, cross, problem = engine.run_native(rec, k0, k1, steps)
+        status, k, cross, problem = engine.run_native(scene, rec, k0, k1, steps)
         t = k * sim.control_period
         if status in (NativeStatus.WARNING, NativeStatus.NONFINITE):  # rows 0 .. k are valid
             return True, problem, k + 1

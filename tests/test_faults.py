@@ -10,6 +10,7 @@ from formation_mj.dynamics.disturbances import DisturbanceField, DisturbanceSpec
 from formation_mj.outputs import metrics
 from formation_mj.plants.model import ModelPlant
 from formation_mj.plants.mujoco_plant import MujocoPlant
+from formation_mj.plants.spec import plant_spec
 from helpers import paper_scene
 
 
@@ -92,7 +93,7 @@ def test_plant_scale_changes_the_plant_not_the_controller():
     assert scene.plant_models[2].damping.d11 == 0.5 * scene.models[2].damping.d11
     # the actuator delivers the nominal m11 * tau1: the heavier plant accelerates half as much
     q0, v0 = scene.initial_state()
-    for plant in (simulation.make_plant(scene, "model"), MujocoPlant(scene)):
+    for plant in (simulation.make_plant(scene, "model"), MujocoPlant(plant_spec(scene))):
         with plant:
             plant.advance(np.array([[0, 0], [0, 0], [1.0, 0]]), 0.01)
             _, v = plant.state()

@@ -14,6 +14,7 @@ from formation_mj.outputs import metrics
 from formation_mj.plants.base import PlantDiverged
 from formation_mj.plants.mjcf import WORLD, compile_scene
 from formation_mj.plants.mujoco_plant import MujocoPlant
+from formation_mj.plants.spec import plant_spec
 from formation_mj.validation import validate
 from helpers import ROOT, paper_scene
 
@@ -47,7 +48,7 @@ def test_every_mjcf_compiles_and_steps_without_warning(path):
 @pytest.mark.parametrize("plant", ["mujoco", "mujoco-fluid"])
 def test_every_scene_compiles_and_steps_without_warning(path, plant):
     scene = load_scene(path)
-    with MujocoPlant(scene, fluid=plant == "mujoco-fluid") as engine:
+    with MujocoPlant(plant_spec(scene), fluid=plant == "mujoco-fluid") as engine:
         controller = simulation.network_controller(scene)
         for k in range(50):
             q, v = engine.state()
@@ -162,7 +163,7 @@ def test_two_plants_in_one_process_do_not_cross_talk(engine):
     disturbed = paper_scene(disturbed_edit)
 
     def interleaved(scenes):
-        plants = [MujocoPlant(scene, engine=engine) for scene in scenes]
+        plants = [MujocoPlant(plant_spec(scene), engine=engine) for scene in scenes]
         controllers = [simulation.network_controller(scene) for scene in scenes]
         poses = [[] for _ in scenes]
         h = quiet.simulation.control_period
@@ -196,7 +197,7 @@ def test_unstable_run_stops_with_a_clear_message():
 
 
 def test_plant_outside_its_context_refuses_to_step():
-    plant = MujocoPlant(paper_scene())
+    plant = MujocoPlant(plant_spec(paper_scene()))
     with pytest.raises(RuntimeError, match="context manager"):
         plant.advance(np.zeros((3, 2)), 0.01)
 
@@ -225,13 +226,31 @@ def test_fluid_calibration_compiles_one_hull_per_type(monkeypatch):
     from formation_mj.plants import fluid, mjcf
 
     calls = []
-    real = mjcf.compile_scene
+    real = mjcf.compile_plant
 
-    def counting(scene, **kwargs):
+    def counting(spec, **kwargs):
         calls.append(kwargs.get("vessels"))
-        return real(scene, **kwargs)
+        return real(spec, **kwargs)
 
-    monkeypatch.setattr(fluid, "compile_scene", counting)
-    fit = fluid.calibrate(paper_scene())
+    monkeypatch.setattr(fluid, "compile_plant", counting)
+    fit = fluid.calibrate(plant_spec(paper_scene()))
     assert calls == [(0,), (2,)]  # vessel 0 for the linear hull, vessel 2 for the nonlinear one
     assert fit.viscosity > 0 and set(fit.fits) == {"linear", "nonlinear"}
+
+
+def test_the_plants_run_from_a_plant_spec_alone():
+    """No scene is needed to drive a plant: a spec (here edited by hand) is all they read,
+    and the MuJoCo and model plants integrate it alike."""
+    import dataclasses
+
+    from formation_mj.plants.model import ModelPlant
+
+    spec = dataclasses.replace(plant_spec(paper_scene()), source="hand-made", physics_step=0.005,
+                               initial_velocities=np.array([[0.3, 0.0, 0.1], [0.2, 0.05, 0.0], [0.0, 0.0, -0.2]]))
+    tau = np.array([[0.4, 0.1], [0.0, -0.2], [0.3, 0.5]])
+    with MujocoPlant(spec) as mujoco_plant, ModelPlant(spec) as model_plant:
+        for _ in range(50):
+            mujoco_plant.advance(tau, 0.02)
+            model_plant.advance(tau, 0.02)
+        np.testing.assert_allclose(mujoco_plant.state()[0], model_plant.state()[0], atol=1e-12)
+        assert np.ptp(model_plant.state()[0][:, :2]) > 0.1

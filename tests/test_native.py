@@ -17,6 +17,7 @@ from formation_mj import native, simulation
 from formation_mj.errors import PlantError
 from formation_mj.outputs import metrics
 from formation_mj.plants.mujoco_plant import MujocoPlant, resolve_engine
+from formation_mj.plants.spec import plant_spec
 from helpers import HAS_COMPILER, every_disturbance, paper_scene
 
 pytestmark = pytest.mark.skipif(not HAS_COMPILER, reason="no C compiler: native engine unavailable")
@@ -172,9 +173,9 @@ def test_native_run_restores_the_callbacks_when_interrupted():
 
 def test_python_and_native_forces_refuse_to_mix():
     scene = paper_scene()
-    with MujocoPlant(scene, engine="native"):
+    with MujocoPlant(plant_spec(scene), engine="native"):
         with pytest.raises(RuntimeError, match="native passive forces are active"):
-            with MujocoPlant(scene, engine="python"):
+            with MujocoPlant(plant_spec(scene), engine="python"):
                 pass
     assert mujoco.get_mjcb_passive() is None
 

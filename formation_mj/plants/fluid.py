@@ -20,9 +20,9 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from formation_mj.config.scene import Scene
 from formation_mj.dynamics.vessel import VesselModel
-from formation_mj.plants.mjcf import compile_scene
+from formation_mj.plants.mjcf import compile_plant
+from formation_mj.plants.spec import PlantSpec
 
 __all__ = ["FluidCalibration", "FluidFit", "calibrate"]
 
@@ -81,9 +81,9 @@ def _paper_damping(model: VesselModel, v: np.ndarray) -> np.ndarray:
 class _Hull:
     """One vessel alone in MuJoCo with its fluid model on: qfrc_fluid for any coefficients."""
 
-    def __init__(self, scene: Scene, vessel: int):
-        name = scene.vessels[vessel].type.name
-        compiled = compile_scene(scene, fluid=FluidCalibration(0.0, {}), fluid_coefs={name: np.zeros(5)},
+    def __init__(self, plant: PlantSpec, vessel: int):
+        name = plant.hulls[vessel].type_name
+        compiled = compile_plant(plant, fluid=FluidCalibration(0.0, {}), fluid_coefs={name: np.zeros(5)},
                                  vessels=(vessel,))
         self.model, self.data = compiled.model, mujoco.MjData(compiled.model)
         self.dofs, self.geom = compiled.dof_index[0], compiled.hull_geom[0]
@@ -102,15 +102,15 @@ class _Hull:
         return out
 
 
-def calibrate(scene: Scene) -> FluidCalibration:
+def calibrate(plant: PlantSpec) -> FluidCalibration:
     """Fit the viscosity and every vessel type's drag (one representative vessel per type)."""
-    v = _samples(scene.mujoco.calibration_speeds)
-    types = list(dict.fromkeys(vessel.type.name for vessel in scene.vessels))
+    v = _samples(plant.calibration_speeds)
+    types = list(dict.fromkeys(hull.type_name for hull in plant.hulls))
     blocks = []
     for t, type_name in enumerate(types):
-        i = next(k for k, vessel in enumerate(scene.vessels) if vessel.type.name == type_name)
-        target = _paper_damping(scene.vessels[i].plant_model, v)
-        hull = _Hull(scene, i)  # one compilation per hull type, not the fleet once per basis force
+        i = next(k for k, hull in enumerate(plant.hulls) if hull.type_name == type_name)
+        target = _paper_damping(plant.hulls[i].model, v)
+        hull = _Hull(plant, i)  # one compilation per hull type, not the fleet once per basis force
         base = hull.forces(np.zeros(5), 0.0, v)
         viscous = hull.forces(np.zeros(5), 1.0, v) - base
         drag = [hull.forces(np.eye(5)[k], 0.0, v) - base for k in range(3)]

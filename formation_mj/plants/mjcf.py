@@ -1,11 +1,12 @@
-"""Scene compiler: any scene file into one MjModel (world, water, camera, N vessel hulls).
+"""Plant compiler: a plant spec into one MjModel (world, water, camera, N vessel hulls).
 
-Each vessel is its type's MJCF (``models/*.xml``) attached to the world with the prefix
-``NAME/``, its inertial replaced by the scene's m11 (mass) and m33 (yaw inertia), and its
+Each vessel is its hull's MJCF (``models/*.xml``) attached to the world with the prefix
+``NAME/``, its inertial replaced by the simulated m11 (mass) and m33 (yaw inertia), and its
 hull painted in the vessel's colour. Slide x, slide y and the yaw hinge sit at the body
 origin, so ``qpos = (x, y, theta)`` and ``qvel`` is the world-frame velocity. Options:
-the scene's physics step, RK4, no gravity, autoreset off (a blow-up must be seen, not
-silently reset), contacts and constraints off unless the scene enables collisions, and fluid density/viscosity only for ``mujoco-fluid``.
+the physics step, RK4, no gravity, autoreset off (a blow-up must be seen, not silently
+reset), contacts and constraints off unless collisions are on, and fluid density and
+viscosity only for ``mujoco-fluid``.
 
 The hull's ``surge`` motor (a force through a site, along the body) is not compiled: MuJoCo
 computes a site transmission's moment arm as a dense row over every DOF of the model, so a
@@ -27,8 +28,9 @@ import numpy as np
 
 from formation_mj.config.scene import Scene
 from formation_mj.errors import PlantError
+from formation_mj.plants.spec import PlantSpec, plant_spec
 
-__all__ = ["CompiledScene", "compile_scene", "WORLD", "vessel_rgba"]
+__all__ = ["CompiledScene", "compile_plant", "compile_scene", "WORLD", "vessel_rgba"]
 
 WORLD = Path(__file__).resolve().parents[2] / "models" / "common" / "world.xml"
 PALETTE = [  # matplotlib tab10, so the figures and the videos agree
@@ -86,55 +88,61 @@ def _thrust(spec: mujoco.MjSpec, mjcf: Path) -> np.ndarray:
     return np.array([force[0], force[1], moment[2]])
 
 
-def _vessel_spec(scene: Scene, i: int, fluid_coefs: dict[str, np.ndarray] | None) -> tuple[mujoco.MjSpec, np.ndarray]:
-    vessel = scene.vessels[i]
-    spec = mujoco.MjSpec.from_file(str(vessel.type.mjcf))
+def _vessel_spec(plant: PlantSpec, i: int, fluid_coefs: dict[str, np.ndarray] | None) -> tuple[mujoco.MjSpec, np.ndarray]:
+    hull = plant.hulls[i]
+    spec = mujoco.MjSpec.from_file(str(hull.mjcf))
     body = spec.body("vessel")
-    m = vessel.plant_model.inertia
+    m = hull.model.inertia
     body.mass = m.m11
     body.inertia = [m.m33, m.m33, m.m33]  # only izz acts on the planar joints; A + B >= C holds
     body.ipos = [0.0, 0.0, 0.0]
     body.explicitinertial = True
     spec.geom("hull_visual").rgba = vessel_rgba(i)
-    hull = spec.geom("hull")
-    if scene.mujoco.collisions:
-        hull.contype, hull.conaffinity = 1, 1
+    shape = spec.geom("hull")
+    if plant.collisions:
+        shape.contype, shape.conaffinity = 1, 1
     if fluid_coefs is not None:
-        hull.fluid_ellipsoid = 1
-        hull.fluid_coefs = list(fluid_coefs[vessel.type.name])
-    thrust = _thrust(spec, vessel.type.mjcf)  # the surge limit is applied where the force is (the plants)
-    if np.isfinite(vessel.type.yaw_moment_limit):
+        shape.fluid_ellipsoid = 1
+        shape.fluid_coefs = list(fluid_coefs[hull.type_name])
+    thrust = _thrust(spec, hull.mjcf)  # the surge limit is applied where the force is (the plants)
+    yaw_limit = hull.limits[1]
+    if np.isfinite(yaw_limit):
         act = spec.actuator("yaw")
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.ctrlrange = [-vessel.type.yaw_moment_limit, vessel.type.yaw_moment_limit]
+        act.ctrlrange = [-yaw_limit, yaw_limit]
     return spec, thrust
 
 
-def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray] | None = None,
+def compile_scene(scene: Scene, **options) -> CompiledScene:
+    """``compile_plant`` of a scene's plant spec (for rendering and tools that hold a scene)."""
+    return compile_plant(plant_spec(scene), **options)
+
+
+def compile_plant(plant: PlantSpec, *, fluid=None, fluid_coefs: dict[str, np.ndarray] | None = None,
                   vessels: tuple[int, ...] | None = None) -> CompiledScene:
-    """Compile a scene; with ``fluid`` (a ``fluid.FluidCalibration``) MuJoCo's fluid model is on.
+    """Compile a fleet; with ``fluid`` (a ``fluid.FluidCalibration``) MuJoCo's fluid model is on.
 
     ``fluid_coefs`` overrides the calibration's per-type coefficients (for the fit itself);
-    ``vessels`` compiles only those (scene indices; the CompiledScene's rows follow them).
+    ``vessels`` compiles only those (indices; the CompiledScene's rows follow them).
     MuJoCo runs the pipeline while compiling, and a Python passive callback makes that
     fail, so any installed callback is lifted for the compilation and put back after.
     """
     world = mujoco.MjSpec.from_file(str(WORLD))
-    world.option.timestep = scene.simulation.physics_step
+    world.option.timestep = plant.physics_step
     world.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    if not scene.mujoco.collisions:  # nothing can touch: skip collision detection and the constraint solver
+    if not plant.collisions:  # nothing can touch: skip collision detection and the constraint solver
         world.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
     if fluid is not None:
-        world.option.density = scene.mujoco.fluid_density
+        world.option.density = plant.fluid_density
         world.option.viscosity = fluid.viscosity
         fluid_coefs = fluid_coefs or fluid.coefficients
-    chosen = tuple(range(len(scene.vessels))) if vessels is None else vessels
-    q0, _ = scene.initial_state()
+    chosen = tuple(range(len(plant.hulls))) if vessels is None else vessels
+    q0 = plant.initial_poses
     thrusts = []
     for i in chosen:
         frame = world.worldbody.add_frame()
-        spec, thrust = _vessel_spec(scene, i, fluid_coefs)
-        world.attach(spec, frame=frame, prefix=f"{scene.vessels[i].name}/")
+        spec, thrust = _vessel_spec(plant, i, fluid_coefs)
+        world.attach(spec, frame=frame, prefix=f"{plant.hulls[i].name}/")
         thrusts.append(thrust)
     key = world.add_key()
     key.name = "initial"
@@ -145,7 +153,7 @@ def compile_scene(scene: Scene, *, fluid=None, fluid_coefs: dict[str, np.ndarray
         model = world.compile()
     finally:
         mujoco.set_mjcb_passive(previous)
-    names = [scene.names[i] for i in chosen]
+    names = [plant.hulls[i].name for i in chosen]
     joints = [[model.joint(f"{n}/{j}").id for j in ("x", "y", "yaw")] for n in names]
     bodies = np.array([model.body(f"{n}/vessel").id for n in names])
     return CompiledScene(

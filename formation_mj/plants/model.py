@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from formation_mj.dynamics.current import Current
-from formation_mj.dynamics.disturbances import DisturbanceField
-from formation_mj.dynamics.vessel import VesselModel, body_acceleration, coefficients
+from formation_mj.dynamics.vessel import body_acceleration, coefficients
 from formation_mj.plants.base import PlantDiverged, whole_steps
+from formation_mj.plants.spec import PlantSpec
 
 __all__ = ["ModelPlant", "fleet_rhs"]
 
@@ -60,33 +59,20 @@ class ModelPlant:
 
     name = "model"
 
-    def __init__(
-        self,
-        models: tuple[VesselModel, ...],
-        q0: np.ndarray,
-        v0: np.ndarray,
-        disturbances: DisturbanceField,
-        *,
-        integrator: str = "rk4",
-        step: float = 0.005,
-        rtol: float = 1e-10,
-        atol: float = 1e-12,
-        input_limits: np.ndarray | None = None,
-        input_gains: np.ndarray | None = None,
-        current: Current = Current(),
-    ):
-        self.coeffs = coefficients(list(models))
-        self.disturbances = disturbances
-        self.integrator = integrator
-        self.step = step  # RK4 step, s
-        self.rtol, self.atol = rtol, atol
-        self.n = len(models)
-        self.input_limits = input_limits  # (N, 2) bounds on |tau|, like MuJoCo's ctrlrange
-        self.input_gains = input_gains  # (N, 2) simulated acceleration per commanded tau (model mismatch)
-        self.current = current  # ocean current field
-        q0 = np.asarray(q0, dtype=float)
+    def __init__(self, spec: PlantSpec):
+        self.spec = spec
+        self.coeffs = coefficients(list(spec.models))
+        self.disturbances = spec.disturbance_field()
+        self.integrator = spec.integrator
+        self.step = spec.physics_step  # RK4 step, s
+        self.rtol, self.atol = spec.rtol, spec.atol
+        self.n = len(spec.hulls)
+        self.input_limits = spec.input_limits  # (N, 2) bounds on |tau|, like the MuJoCo plants' limits
+        self.input_gains = spec.input_gains  # (N, 2) simulated acceleration per commanded tau (model mismatch)
+        self.current = spec.current  # ocean current field
+        q0 = np.asarray(spec.initial_poses, dtype=float)
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
-        v0 = np.asarray(v0, dtype=float)
+        v0 = np.asarray(spec.initial_velocities, dtype=float)
         qdot0 = np.stack([c * v0[:, 0] - s * v0[:, 1], s * v0[:, 0] + c * v0[:, 1], v0[:, 2]], axis=1)
         self._x = np.concatenate([q0, qdot0])  # (2N, 3): q rows then q_dot rows
         self._time = 0.0

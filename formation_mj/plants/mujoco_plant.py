@@ -29,15 +29,16 @@ import ctypes
 import mujoco
 import numpy as np
 
-from formation_mj.config.scene import ENGINES, Scene
+from formation_mj.config.scene import ENGINES
 from formation_mj.dynamics.disturbances import DisturbanceField
 from formation_mj.dynamics.vessel import coefficients
 from formation_mj.errors import PlantError
 from formation_mj.plants.base import PlantDiverged, whole_steps
 from formation_mj.plants.callback import native_can_chain, native_forces, passive_forces
 from formation_mj.plants.fluid import calibrate
-from formation_mj.plants.mjcf import CompiledScene, compile_scene
+from formation_mj.plants.mjcf import CompiledScene, compile_plant
 from formation_mj.plants.model import fleet_rhs
+from formation_mj.plants.spec import PlantSpec
 
 __all__ = ["MujocoPlant", "resolve_engine"]
 
@@ -66,42 +67,42 @@ _WARNINGS = {int(v): name for name, v in mujoco.mjtWarning.__members__.items() i
 
 
 class MujocoPlant:
-    """A scene in MuJoCo, paper forces (``fluid=False``) or MuJoCo's fluid model."""
+    """A fleet in MuJoCo, paper forces (``fluid=False``) or MuJoCo's fluid model."""
 
     def __init__(
-        self, scene: Scene, *, fluid: bool = False, compiled: CompiledScene | None = None, engine: str = "auto"
+        self, spec: PlantSpec, *, fluid: bool = False, compiled: CompiledScene | None = None, engine: str = "auto"
     ):
         self.name = "mujoco-fluid" if fluid else "mujoco"
-        self.scene = scene
+        self.spec = spec
         try:
             self.engine, self.engine_note = resolve_engine(engine)
         except RuntimeError as exc:  # "native" asked for (scene or caller) and unavailable here
-            raise PlantError(f"{scene.path}: simulation.engine: native engine unavailable: {exc}") from None
+            raise PlantError(f"{spec.source}: simulation.engine: native engine unavailable: {exc}") from None
         self.fluid = fluid
-        self.calibration = calibrate(scene) if fluid else None
-        self.compiled = compiled or compile_scene(scene, fluid=self.calibration)
+        self.calibration = calibrate(spec) if fluid else None
+        self.compiled = compiled or compile_plant(spec, fluid=self.calibration)
         self.model = self.compiled.model
         self.data = mujoco.MjData(self.model)
-        self.step = scene.simulation.physics_step
-        self.coeffs = coefficients(list(scene.plant_models))
-        self.field = DisturbanceField(scene.names, scene.disturbances, scene.simulation.seed)
+        self.step = spec.physics_step
+        self.coeffs = coefficients(list(spec.models))
+        self.field = spec.disturbance_field()
         self._qpos = self.compiled.qpos_index
         self._dof = self.compiled.dof_index
         self._yaw = self.compiled.yaw_actuator
         self._thrust_dir = self.compiled.thrust  # (N, 3) body-frame force and moment per newton
-        self._thrust = np.zeros(len(scene.names))  # held surge force, N (read by the callback, C or Python)
-        self._surge_limit = np.array([v.type.surge_force_limit for v in scene.vessels])
+        self._thrust = np.zeros(len(spec.hulls))  # held surge force, N (read by the callback, C or Python)
+        self._surge_limit = spec.force_limits[:, 0]
         self._mass = self.compiled.inertia  # (N, 3) read back from the compiled model
         # the controller commands force m11 tau1 and moment m33 tau2 with its nominal m11, m33
-        self._gear = np.array([[m.inertia.m11, m.inertia.m33] for m in scene.models])
-        self._zero_tau = np.zeros((len(scene.names), 2))
+        self._gear = spec.force_per_input
+        self._zero_tau = np.zeros((len(spec.hulls), 2))
         self._steps = 0
-        self.current = scene.current
-        if fluid and not scene.current.uniform:
-            raise PlantError(f"{scene.path}: current.gradient_per_s: mujoco-fluid takes only a spatially "
+        self.current = spec.current
+        if fluid and not spec.current.uniform:
+            raise PlantError(f"{spec.source}: current.gradient_per_s: mujoco-fluid takes only a spatially "
                              "uniform current (MuJoCo's wind)")
         self._stack: contextlib.ExitStack | None = None
-        q0, v0 = scene.initial_state()
+        q0, v0 = spec.initial_poses, spec.initial_velocities
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
         self.data.qpos[self._qpos] = q0
         self.data.qvel[self._dof] = np.stack(
@@ -113,7 +114,7 @@ class MujocoPlant:
         if self.engine == "native":
             from formation_mj.native.structs import pack_forces
 
-            self._forces = pack_forces(self._qpos, self._dof, self._mass, self.scene.plant_models, self.field,
+            self._forces = pack_forces(self._qpos, self._dof, self._mass, self.spec.models, self.field,
                                        self.current, self.fluid, self._thrust_dir, self._thrust)
             self._stack.enter_context(native_forces(self.data, self._forces))
         else:
@@ -180,8 +181,10 @@ class MujocoPlant:
             return f"non-finite or huge (> 1e10) MuJoCo state at t = {self.time:.3f} s"
         return ""
 
-    def run_native(self, record: dict[str, np.ndarray], k0: int, k1: int, last: int) -> tuple[int, int, float, str]:
-        """The closed loop in C (``fleet.c: fm_run``) for control instants ``k0 .. k1 - 1``.
+    def run_native(self, scene, record: dict[str, np.ndarray], k0: int, k1: int, last: int) -> tuple[int, int, float, str]:
+        """The closed loop in C (``fleet.c: fm_run``) for control instants ``k0 .. k1 - 1``,
+        with the controllers, leader and network of ``scene`` (the Scene this plant's spec
+        came from).
 
         Writes rows of ``record`` (``simulation.run``'s arrays) in place; instant ``last``
         is recorded but not advanced. Returns ``(status, k, detail, problem)``: fleet.c's
@@ -194,7 +197,7 @@ class MujocoPlant:
         if self._stack is None or self.engine != "native":
             raise RuntimeError("run_native needs the native engine, inside the plant's context")
         if getattr(self, "_loop", None) is None:
-            self._loop = pack_loop(self.scene, self.compiled, self.fluid, self._thrust)
+            self._loop = pack_loop(scene, self.compiled, self.fluid, self._thrust)
             self._loop.struct.physics_steps = self._steps
             self._mj_step = ctypes.cast(native.mujoco_library().mj_step, ctypes.c_void_p)
         if getattr(self, "_record_source", None) is not record:
