@@ -157,13 +157,6 @@ class Scene:
         return tuple(v.plant_model for v in self.vessels)
 
     @property
-    def input_gains(self) -> np.ndarray:
-        """Nominal over simulated (m11, m33), shape (N, 2): the controller asks for force
-        m11_nominal * tau1, which accelerates the simulated vessel by this times tau1."""
-        return np.array([[a.inertia.m11 / b.inertia.m11, a.inertia.m33 / b.inertia.m33]
-                         for a, b in zip(self.models, self.plant_models)])
-
-    @property
     def input_limits(self) -> np.ndarray:
         """Bounds on each vessel's |tau1| (m/s^2) and |tau2| (rad/s^2), shape (N, 2); inf = none."""
         return np.array([v.type.input_limits for v in self.vessels])
