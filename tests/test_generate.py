@@ -44,7 +44,7 @@ def test_links_reach_every_follower_from_earlier_slots_with_weights_summing_to_o
         assert max(sum(1 for e in edges if e[0] == k) for k in range(1, 23)) == 2
 
 
-@pytest.mark.parametrize(("formation", "topology"), itertools.product(FORMATIONS, TOPOLOGIES))
+@pytest.mark.parametrize(("formation", "topology"), list(itertools.product(FORMATIONS, TOPOLOGIES)))
 def test_every_generated_scene_loads(formation, topology, tmp_path):
     data = fleet_scene(FleetSpec(vessels=9, formation=formation, topology=topology), tmp_path)
     scene = parse_scene(data, str(tmp_path / "fleet.toml"))  # validates topology, offsets around cycles, ...
