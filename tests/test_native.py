@@ -9,6 +9,13 @@ and the fluid plant with MuJoCo's wind. Divergences stop both at the same instan
 the same message.
 """
 
+import hashlib
+import os
+import shutil
+import stat
+import subprocess
+import sys
+
 import mujoco
 import numpy as np
 import pytest
@@ -253,3 +260,88 @@ def test_a_scene_that_demands_the_native_engine_where_it_cannot_build_is_a_plant
             simulation.run(scene, "mujoco")
     finally:
         native.load.cache_clear()
+
+
+@pytest.fixture
+def private_cache(monkeypatch, tmp_path):
+    """A fresh build cache for one test; load() forgets its library before and after."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("FORMATION_MJ_CACHE", str(cache))
+    native.load.cache_clear()
+    yield cache
+    native.load.cache_clear()
+
+
+def _library(cache):
+    (lib,) = cache.glob("fleet-*.so")
+    return lib
+
+
+def _replace(path, data: bytes):
+    """Put new bytes at ``path`` as a new file (the loaded library's pages stay valid)."""
+    fresh = path.with_name(path.name + ".new")
+    fresh.write_bytes(data)
+    os.replace(fresh, path)
+
+
+def test_the_cache_is_private_and_records_the_hash_of_what_it_built(private_cache):
+    old = os.umask(0)  # the worst umask: what it builds must not be writable by others anyway
+    try:
+        native.load()
+    finally:
+        os.umask(old)
+    lib = _library(private_cache)
+    assert stat.S_IMODE(private_cache.stat().st_mode) == 0o700
+    assert not lib.stat().st_mode & 0o022
+    assert lib.with_name(lib.name + ".sha256").read_text().strip() == hashlib.sha256(lib.read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize("damage", ["garbage", "stale-record", "no-record"])
+def test_a_corrupt_or_replaced_library_is_rebuilt_not_loaded(private_cache, damage):
+    native.load()
+    lib = _library(private_cache)
+    good = lib.read_bytes()
+    record = lib.with_name(lib.name + ".sha256")
+    if damage == "garbage":
+        _replace(lib, b"not a shared library")
+    elif damage == "stale-record":
+        record.write_text("0" * 64 + "\n")
+    else:
+        record.unlink()
+    native.load.cache_clear()
+    assert resolve_engine("auto") == ("native", "")  # rebuilt, not a silent fall back to Python
+    assert lib.read_bytes() == good and record.read_text().strip() == hashlib.sha256(good).hexdigest()
+
+
+def test_a_library_missing_a_function_falls_back_with_the_reason(private_cache):
+    native.load()
+    lib = _library(private_cache)
+    source = private_cache / "other.c"
+    source.write_text("int fm_register(void) { return 0; }\n")  # a library, but not fleet.c
+    other = private_cache / "other.so"
+    subprocess.run([os.environ.get("CC") or "cc", "-shared", "-fPIC", str(source), "-o", str(other)], check=True)
+    os.replace(other, lib)
+    lib.with_name(lib.name + ".sha256").write_text(hashlib.sha256(lib.read_bytes()).hexdigest() + "\n")
+    # a fresh process: this one's dlopen would hand back the library it already loaded from that path
+    probe = "from formation_mj.plants.mujoco_plant import resolve_engine; print(resolve_engine('auto'))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.startswith("('python'") and "lacks a function of fleet.c" in out
+
+
+def test_a_cache_folder_of_another_user_is_refused(private_cache):
+    if os.getuid() != 0:
+        pytest.skip("only root can give a folder to another user")
+    private_cache.mkdir()
+    os.chown(private_cache, 12345, 12345)
+    engine, why = resolve_engine("auto")
+    assert engine == "python" and "belongs to another user" in why
+
+
+def test_the_compiler_is_part_of_the_cache_key(private_cache, monkeypatch):
+    native.load()
+    first = {p.name for p in private_cache.glob("fleet-*.so")}
+    monkeypatch.setenv("CC", shutil.which("gcc") or shutil.which("cc"))
+    native.load.cache_clear()
+    native.load()
+    names = {p.name for p in private_cache.glob("fleet-*.so")}
+    assert len(names) == 2 or os.path.realpath(os.environ["CC"]) == os.environ["CC"] and first < names

@@ -7,9 +7,11 @@ network's controller to C, and runs the control loop calling ``mj_step`` directl
 
 It is compiled against the installed MuJoCo's own headers (they ship in the wheel), so
 its view of ``mjData`` is exactly the library's, with the C compiler named by ``$CC``
-(else ``cc``), into ``$FORMATION_MJ_CACHE`` (default ``~/.cache/formation-mj``) under a
-name that hashes the source, the flags and the MuJoCo version. Where no compiler works,
-``load()`` raises ``NativeUnavailable`` and the plants run the Python implementation.
+(else ``cc``), into ``$FORMATION_MJ_CACHE`` (default ``~/.cache/formation-mj``, kept private)
+under a name that hashes the source, the flags, the MuJoCo version and the compiler, and
+is loaded only if its SHA-256 matches the one recorded when it was built. Where no
+compiler works, ``load()`` raises ``NativeUnavailable`` and the plants run the Python
+implementation.
 """
 
 from __future__ import annotations
@@ -61,12 +63,39 @@ def mujoco_library() -> ctypes.CDLL:
     return ctypes.CDLL(str(candidates[0]))
 
 
-def _build(target: Path) -> None:
+def _compiler() -> tuple[str, str]:
+    """``(path, version line)`` of the C compiler: ``$CC``, else ``cc``, else ``gcc``."""
     compiler = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not compiler:
         raise NativeUnavailable("no C compiler found (set CC, or install gcc)")
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
+        done = subprocess.run([compiler, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise NativeUnavailable(f"{compiler} failed to run: {exc}") from None
+    return compiler, (done.stdout.strip().splitlines() or [""])[0]
+
+
+def _private_folder(folder: Path) -> None:
+    """Create ``folder`` (mode 0700) or check that it is the user's own and not writable by
+    others (a library anyone could replace must not be loaded); raises NativeUnavailable."""
+    try:
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        info = folder.stat()
+        if info.st_uid != os.getuid():
+            raise NativeUnavailable(f"the build cache {folder} belongs to another user (uid {info.st_uid})")
+        if info.st_mode & 0o022:
+            os.chmod(folder, 0o700)  # ours, but group- or world-writable (a umask of 000): close it
+    except OSError as exc:
+        raise NativeUnavailable(f"cannot write the build cache {folder}: {exc.strerror}") from None
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _build(target: Path, compiler: str) -> None:
+    """Compile fleet.c into ``target`` and record its SHA-256 beside it (``target.sha256``)."""
+    try:
         scratch = tempfile.TemporaryDirectory(dir=target.parent)
     except OSError as exc:
         raise NativeUnavailable(f"cannot write the build cache {target.parent}: {exc.strerror}") from None
@@ -80,15 +109,49 @@ def _build(target: Path) -> None:
         if done.returncode != 0:
             first = (done.stderr.strip().splitlines() or ["(no output)"])[0]
             raise NativeUnavailable(f"compiling {SOURCE.name} failed: {first}")
+        digest = Path(tmp) / (target.name + ".sha256")
         try:
+            os.chmod(out, 0o700)
+            digest.write_text(_digest(out) + "\n")
+            os.chmod(digest, 0o600)
             os.replace(out, target)  # atomic: parallel workers may build at once
+            os.replace(digest, target.with_name(target.name + ".sha256"))
         except OSError as exc:
             raise NativeUnavailable(f"cannot write {target}: {exc.strerror}") from None
 
 
+def _trusted(target: Path) -> bool:
+    """Whether ``target`` is the library this process's builds recorded: its SHA-256 matches
+    the record beside it, and the file is the user's own and writable by no one else."""
+    record = target.with_name(target.name + ".sha256")
+    try:
+        info = target.stat()
+        if info.st_uid != os.getuid() or info.st_mode & 0o022:
+            return False
+        return record.read_text().strip() == _digest(target)
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+_SIGNATURES = {  # fleet.c's exported functions: (restype, argtypes)
+    "fm_register": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_void_p]),
+    "fm_unregister": (None, [ctypes.c_void_p]),
+    "fm_set_fallback": (None, [ctypes.c_void_p]),
+    "fm_run": (ctypes.c_int, [ctypes.c_void_p] * 4 + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 3),
+    "fm_layout": (ctypes.c_long, [ctypes.c_int, ctypes.c_int]),
+    "fm_layout_name": (ctypes.c_char_p, [ctypes.c_int, ctypes.c_int]),
+}
+
+
 @functools.cache
 def load() -> ctypes.CDLL:
-    """The compiled library, built on first use. Raises NativeUnavailable."""
+    """The compiled library, built on first use. Raises NativeUnavailable.
+
+    The cache file's name hashes fleet.c, fleet.h, the flags, the MuJoCo version and
+    include path, and the compiler and its version. The cache folder is private (0700,
+    the user's); a library is loaded only if its SHA-256 matches the one recorded when it
+    was built, otherwise (corrupt, foreign, replaced) it is rebuilt.
+    """
     if os.environ.get("FORMATION_MJ_NATIVE", "1") == "0":
         raise NativeUnavailable("disabled by FORMATION_MJ_NATIVE=0")
     key = hashlib.sha256()
@@ -99,27 +162,25 @@ def load() -> ctypes.CDLL:
             raise NativeUnavailable(f"cannot read {path}: {exc.strerror}") from None
     import mujoco
 
-    key.update(" ".join(FLAGS).encode())
-    key.update(mujoco.__version__.encode())
-    key.update(str(_include_dir()).encode())
-    target = _cache_dir() / f"fleet-{key.hexdigest()[:16]}.so"
-    if not target.exists():
-        _build(target)
+    compiler, version = _compiler()
+    for part in (" ".join(FLAGS), mujoco.__version__, str(_include_dir()), compiler, version):
+        key.update(part.encode() + b"\0")
+    folder = _cache_dir()
+    _private_folder(folder)
+    target = folder / f"fleet-{key.hexdigest()[:16]}.so"
+    if not _trusted(target):
+        _build(target, compiler)
     try:
         lib = ctypes.CDLL(str(target))
     except OSError as exc:
         raise NativeUnavailable(f"loading {target} failed: {exc}") from None
-    lib.fm_register.restype = ctypes.c_int
-    lib.fm_register.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-    lib.fm_unregister.argtypes = [ctypes.c_void_p]
-    lib.fm_set_fallback.argtypes = [ctypes.c_void_p]
-    lib.fm_run.restype = ctypes.c_int
-    lib.fm_run.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 3
-    lib.fm_layout.restype = ctypes.c_long
-    lib.fm_layout.argtypes = [ctypes.c_int, ctypes.c_int]
-    _declare_probes(lib)
-    lib.fm_layout_name.restype = ctypes.c_char_p
-    lib.fm_layout_name.argtypes = [ctypes.c_int, ctypes.c_int]
+    try:
+        for name, (restype, argtypes) in _SIGNATURES.items():
+            function = getattr(lib, name)
+            function.restype, function.argtypes = restype, argtypes
+        _declare_probes(lib)
+    except AttributeError as exc:
+        raise NativeUnavailable(f"{target} lacks a function of fleet.c ({exc})") from None
     from formation_mj.native.structs import check_layout
 
     check_layout(lib)
