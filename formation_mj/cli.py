@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -144,24 +146,59 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise SceneError(f"--workers must be >= 1, got {args.workers}")
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"campaign-{campaign.name}")
+    identity = campaign.identity()
     meta = {"campaign": campaign.name, "campaign_file": str(Path(campaign.path).resolve()), "runs": len(campaign),
-            "plant": campaign.plant, "report_x": campaign.report_x, "parameters": list(campaign.parameter_names)}
-    meta_path = out / "campaign.json"
-    if meta_path.exists() and json.loads(meta_path.read_text())["runs"] != len(campaign):
-        raise SceneError(f"{out}: holds records of a different campaign (run count differs); use another --out")
-    output.write_json(meta_path, meta)
-    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers} local worker(s)"
-    print(f"campaign {campaign.name}: {len(campaign)} runs on the {campaign.plant} plant, {where}", file=sys.stderr)
-    try:
-        records = run_campaign(campaign, out, workers=args.workers, scheduler=args.scheduler,
-                               progress=None if args.quiet else _campaign_progress)
-    except RuntimeError as exc:
-        raise SceneError(str(exc)) from None
+            "plant": campaign.plant, "report_x": campaign.report_x, "parameters": list(campaign.parameter_names),
+            "identity": identity}
+    with _campaign_lock(out):
+        meta_path = out / "campaign.json"
+        held = _held_identity(meta_path)
+        if held is not None and held != identity:
+            if not args.fresh:
+                raise SceneError(f"{out}: holds the records of another campaign ({held[:12]}, this one is "
+                                 f"{identity[:12]}: a different campaign, or this one edited); use another --out, "
+                                 "or --fresh to discard them")
+            shutil.rmtree(out / "records", ignore_errors=True)
+        output.write_json(meta_path, meta)
+        where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers} local worker(s)"
+        print(f"campaign {campaign.name}: {len(campaign)} runs on the {campaign.plant} plant, {where}", file=sys.stderr)
+        try:
+            records = run_campaign(campaign, out, workers=args.workers, scheduler=args.scheduler,
+                                   progress=None if args.quiet else _campaign_progress)
+        except RuntimeError as exc:
+            raise SceneError(str(exc)) from None
     files = write_report(records, out, x=campaign.report_x)
     counts = {status: sum(r["status"] == status for r in records.values()) for status in ("ok", "diverged", "error")}
     print(f"{len(records)} runs recorded in {out}/records ({counts['ok']} ok, {counts['diverged']} diverged, "
           f"{counts['error']} failed); wrote {', '.join(f.name for f in files)}")
     return 0
+
+
+def _held_identity(meta_path: Path) -> str | None:
+    """The identity recorded in a campaign folder's campaign.json (None: a new folder; "" if unreadable)."""
+    if not meta_path.exists():
+        return None
+    try:
+        return str(json.loads(meta_path.read_text()).get("identity", ""))
+    except (OSError, ValueError, AttributeError):
+        return ""
+
+
+@contextlib.contextmanager
+def _campaign_lock(out: Path):
+    """Hold ``out/.lock`` (an exclusive advisory lock) while a campaign runs in ``out``."""
+    import fcntl
+
+    try:
+        handle = open(out / ".lock", "a")
+    except OSError as exc:
+        raise SceneError(f"{out}: cannot create its lock file: {exc.strerror}") from None
+    with handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise SceneError(f"{out}: another campaign is running in this folder (its .lock is held)") from None
+        yield
 
 
 def _campaign_progress(done, total, started, already):
@@ -177,9 +214,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
     out = Path(args.dir)
     try:
         meta = json.loads((out / "campaign.json").read_text())
-        records = read_records(out)
-    except (OSError, ValueError, KeyError) as exc:
+        if not isinstance(meta, dict) or "runs" not in meta:
+            raise ValueError("campaign.json has no run count")
+    except (OSError, ValueError) as exc:
         raise SceneError(f"{out}: not a campaign folder (campaign.json and records/): {exc}") from None
+    damaged: list[str] = []
+    records = read_records(out, damaged)
+    for path in damaged:
+        print(f"formation-mj: warning: {path} is damaged and left out of the report", file=sys.stderr)
     files = write_report(records, out, x=meta.get("report_x"))
     print(f"{len(records)} of {meta['runs']} runs recorded; wrote {', '.join(f.name for f in files)}")
     return 0
@@ -309,6 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     camp.add_argument("--scheduler", help="Dask scheduler address, or 'local' for a Dask LocalCluster of --workers")
     camp.add_argument("--quiet", action="store_true", help="no progress bar")
+    camp.add_argument("--fresh", action="store_true",
+                      help="discard the records of another (or an edited) campaign in --out instead of refusing")
     camp.set_defaults(func=_cmd_campaign)
     rep = sub.add_parser("report", help="rebuild a campaign's results.csv and plots from its records")
     rep.add_argument("dir", help="the campaign's output folder")

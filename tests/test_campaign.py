@@ -3,6 +3,7 @@ to failing runs, strict about their files."""
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -175,3 +176,89 @@ values = ["literal", "bounded", "backstepping"]
     assert main(["campaign", str(path), "--out", str(tmp_path / "bad"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "controller.yaw_law" in err[0] and "gentle" in err[0]
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    errors = [line for line in err if line.startswith("formation-mj: error:")]
+    assert len(errors) == 1 and "Traceback" not in "\n".join(err)
+    return errors[0]
+
+
+def test_a_folder_of_another_or_an_edited_campaign_is_refused_unless_fresh(campaign_file, tmp_path, capsys):
+    """Same run count, other content: refused with one line (the first version resumed it
+    and reported the first campaign's numbers); --fresh discards the old records."""
+    out = tmp_path / "out"
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
+    first = read_records(out)
+    edited = tmp_path / "edited.toml"
+    edited.write_text(CAMPAIGN.replace('"simulation.duration_s" = 2.0', '"simulation.duration_s" = 1.5'))
+    capsys.readouterr()
+    assert main(["campaign", str(edited), "--out", str(out), "--quiet"]) == 2
+    assert "holds the records of another campaign" in _one_line_error(capsys)
+    assert read_records(out) == first  # nothing touched
+    assert main(["campaign", str(edited), "--out", str(out), "--quiet", "--fresh"]) == 0
+    again = read_records(out)
+    assert sorted(again) == list(range(6))
+    assert all(r["summary"]["simulated_s"] == 1.5 for r in again.values())
+
+
+def test_a_record_made_by_another_run_or_damaged_is_named_and_run_again(campaign_file, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
+    good = {i: (out / "records" / f"run_{i:05d}.json").read_text() for i in range(6)}
+    records = out / "records"
+    foreign = json.loads(good[1])
+    foreign["fingerprint"] = "0" * 64  # a record that some other run produced
+    (records / "run_00001.json").write_text(json.dumps(foreign))
+    (records / "run_00002.json").write_text(good[2][: len(good[2]) // 2])  # truncated
+    missing = json.loads(good[3])
+    del missing["parameters"]
+    (records / "run_00003.json").write_text(json.dumps(missing))
+    (records / "run_00004.json").write_text("\x00\xff not json")
+    capsys.readouterr()
+    assert main(["report", str(out)]) == 0
+    warned = capsys.readouterr().err
+    assert all(f"run_0000{i}.json is damaged" in warned for i in (2, 3, 4))
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "run_00001.json was made by another run" in err and "run_00002.json is damaged" in err
+    for i in range(6):  # every run recorded again, identical to the first time but for its wall time
+        now, before = json.loads((records / f"run_{i:05d}.json").read_text()), json.loads(good[i])
+        now.pop("wall_time_s"), before.pop("wall_time_s")
+        now["summary"].pop("wall_time_s"), before["summary"].pop("wall_time_s")
+        now["summary"].pop("real_time_factor"), before["summary"].pop("real_time_factor")
+        now["summary"].pop("setup_time_s"), before["summary"].pop("setup_time_s")
+        assert now == before
+
+
+def test_a_second_campaign_on_a_folder_in_use_is_refused(campaign_file, tmp_path, capsys):
+    import fcntl
+
+    out = tmp_path / "out"
+    out.mkdir()
+    with open(out / ".lock", "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 2
+        assert "another campaign is running in this folder" in _one_line_error(capsys)
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0  # released: it runs
+
+
+def test_the_fingerprint_follows_the_scene_the_hull_files_and_the_plant(campaign_file, tmp_path):
+    import dataclasses
+
+    campaign = load_campaign(campaign_file)
+    assert campaign.fingerprint(0) == load_campaign(campaign_file).fingerprint(0)
+    assert campaign.fingerprint(0) != campaign.fingerprint(1)  # its own seed and assignments
+    assert dataclasses.replace(campaign, plant="mujoco").fingerprint(0) != campaign.fingerprint(0)
+    # a copy of the base scene whose hull file is edited
+    base = tmp_path / "scene"
+    shutil.copytree(ROOT / "models", base / "models")
+    text = (ROOT / "scenes" / "paper_triangle.toml").read_text().replace('"../models/', '"models/')
+    (base / "paper.toml").write_text(text)
+    copied = tmp_path / "copied.toml"
+    copied.write_text(CAMPAIGN.replace(str(PAPER_SCENE), str(base / "paper.toml")))
+    before = load_campaign(copied).fingerprint(0)
+    hull = base / "models" / "paper_linear_vessel.xml"
+    hull.write_text(hull.read_text().replace("<!--", "<!-- edited"))
+    assert load_campaign(copied).fingerprint(0) != before

@@ -31,6 +31,7 @@ recorded with its result.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
 from pathlib import Path
@@ -121,14 +122,70 @@ class Campaign:
         assignments["simulation.seed"] = int(base_seed) + self.seed + index
         return RunSpec(index, parameters, assignments)
 
-    def scene(self, spec: RunSpec) -> Scene:
-        """The validated scene of one run (raises SceneError naming the campaign file)."""
+    def scene_data(self, spec: RunSpec) -> dict:
+        """The TOML data of one run's scene: the base scene with ``[set]`` and the run's assignments."""
         import copy
 
         data = copy.deepcopy(self.base_data)
         for key, value in [*self.fixed.items(), *spec.assignments.items()]:
             set_key(data, key, copy.deepcopy(value), self.path)
-        return parse_scene(data, str(self.base))
+        return data
+
+    def scene(self, spec: RunSpec) -> Scene:
+        """The validated scene of one run (raises SceneError naming the campaign file)."""
+        return parse_scene(self.scene_data(spec), str(self.base))
+
+    def fingerprint(self, index: int) -> str:
+        """SHA-256 of what produces run ``index``: its resolved scene, the hull files it
+        names, the plant, and the versions of formation-mj and MuJoCo. A record is reused on
+        resume only if it carries the same fingerprint."""
+        import hashlib
+        import json
+
+        data = self.scene_data(self.run(index))
+        hulls = {name: _file_digest(self.base.parent / str(table.get("mjcf", "")))
+                 for name, table in sorted(data.get("vessel_types", {}).items()) if isinstance(table, dict)}
+        content = {"scene": data, "hulls": hulls, "plant": self.plant, "versions": _versions()}
+        return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
+
+    def identity(self) -> str:
+        """SHA-256 of every run's fingerprint, in order: the campaign an output folder holds."""
+        import hashlib
+
+        return hashlib.sha256("".join(self.fingerprint(i) for i in range(len(self))).encode()).hexdigest()
+
+
+def _file_digest(path: Path) -> str | None:
+    """SHA-256 of a file (None if unreadable: the scene's own validation reports it)."""
+    try:
+        info = path.stat()
+    except OSError:
+        return None
+    return _digest_of(str(path), info.st_mtime_ns, info.st_size)
+
+
+@functools.lru_cache(maxsize=64)
+def _digest_of(path: str, mtime_ns: int, size: int) -> str | None:
+    import hashlib
+
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def _versions() -> dict[str, str]:
+    from importlib import metadata
+
+    try:
+        ours = metadata.version("formation-mj")
+    except metadata.PackageNotFoundError:
+        ours = "unknown"
+    try:
+        mujoco = metadata.version("mujoco")
+    except metadata.PackageNotFoundError:
+        mujoco = "unknown"
+    return {"formation-mj": ours, "mujoco": mujoco}
 
 
 def _axis_values(table: TomlTable, name: str) -> tuple[Any, ...]:

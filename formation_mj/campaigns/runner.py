@@ -49,7 +49,7 @@ def execute(campaign: Campaign, index: int) -> dict:
 
     spec = campaign.run(index)
     record = {"index": index, "parameters": spec.parameters, "assignments": spec.assignments,
-              "plant": campaign.plant}
+              "plant": campaign.plant, "fingerprint": campaign.fingerprint(index)}
     start = time.perf_counter()
     try:
         result = simulation.run(campaign.scene(spec), campaign.plant)
@@ -66,10 +66,25 @@ def execute(campaign: Campaign, index: int) -> dict:
     return record
 
 
-def read_records(out: Path) -> dict[int, dict]:
+RECORD_KEYS = ("index", "parameters", "status", "summary")
+
+
+def read_records(out: Path, damaged: list[str] | None = None) -> dict[int, dict]:
+    """Every readable record in ``out/records`` by index; the names of the unreadable ones
+    (not JSON, truncated, missing a field, or named for another index) are appended to
+    ``damaged`` if given."""
     records = {}
     for path in sorted((out / "records").glob("run_*.json")):
-        data = json.loads(path.read_text())
+        try:
+            data = json.loads(path.read_text())
+            if not isinstance(data, dict) or any(key not in data for key in RECORD_KEYS):
+                raise ValueError("a field is missing")
+            if path.name != record_path(out, int(data["index"])).name:
+                raise ValueError("its index is not its name's")
+        except (OSError, ValueError, TypeError, UnicodeDecodeError):
+            if damaged is not None:
+                damaged.append(str(path))
+            continue
         records[int(data["index"])] = data
     return records
 
@@ -150,7 +165,14 @@ def run_campaign(campaign: Campaign, out: Path, *, workers: int = 1, scheduler: 
     ``workers`` processes; None uses a local process pool (or this process for 1 worker).
     """
     (out / "records").mkdir(parents=True, exist_ok=True)
-    done = read_records(out)
+    damaged: list[str] = []
+    done = read_records(out, damaged)
+    for path in damaged:
+        sys.stderr.write(f"formation-mj: warning: {path} is damaged; its run runs again\n")
+    stale = [i for i, r in done.items() if i >= len(campaign) or r.get("fingerprint") != campaign.fingerprint(i)]
+    for i in stale:  # a record of something else (another scene, plant or version): not reused
+        sys.stderr.write(f"formation-mj: warning: {record_path(out, i)} was made by another run; it runs again\n")
+        del done[i]
     pending = [i for i in range(len(campaign)) if i not in done]
     started, already = time.perf_counter(), len(done)
     if progress and pending:
