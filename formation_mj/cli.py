@@ -12,7 +12,7 @@ from pathlib import Path
 from formation_mj import simulation
 from formation_mj.config.scene import SceneError, load_scene
 from formation_mj.control.controller import YAW_LAWS
-from formation_mj.errors import PlantError
+from formation_mj.errors import OutputError, PlantError
 from formation_mj.outputs import metrics, output, plots
 
 __all__ = ["main"]
@@ -39,11 +39,7 @@ def _num(value: float | None, fmt: str, unit: str = "", missing: str = "n/a") ->
 
 
 def _output_folder(path: Path) -> Path:
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot create output folder: {exc.strerror}") from None
-    return path
+    return output.writable_folder(path)
 
 
 def _write_run(result: simulation.RunResult, out: Path) -> dict:
@@ -52,8 +48,12 @@ def _write_run(result: simulation.RunResult, out: Path) -> dict:
     summary = metrics.summarize(result)
     output.write_json(out / "summary.json", summary)
     output.write_npz(out / "trajectory.npz", result.trajectory.arrays())
-    plots.plot_paths(result.trajectory, scene.topology, out / "paths.png", title=f"{scene.name}: paths ({plant} plant)")
-    plots.plot_errors(result.trajectory, out / "errors.png", title=f"{scene.name}: configuration errors ({plant} plant)")
+    try:
+        plots.plot_paths(result.trajectory, scene.topology, out / "paths.png", title=f"{scene.name}: paths ({plant} plant)")
+        plots.plot_errors(result.trajectory, out / "errors.png",
+                          title=f"{scene.name}: configuration errors ({plant} plant)")
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot write the figures: {exc.strerror or exc}") from None
     return summary
 
 
@@ -398,6 +398,9 @@ def main(argv: list[str] | None = None) -> int:
     except (SceneError, PlantError) as exc:
         print(f"formation-mj: error: {exc}", file=sys.stderr)
         return 2
+    except OutputError as exc:
+        print(f"formation-mj: error: {exc}", file=sys.stderr)
+        return 4
 
 
 if __name__ == "__main__":

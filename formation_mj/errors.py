@@ -9,7 +9,8 @@ else; each class also derives from the built-in exception it refines, so existin
 from __future__ import annotations
 
 __all__ = [
-    "FormationError", "ParameterError", "SceneError", "TopologyError", "PlantError", "ControllerSingularity",
+    "FormationError", "ParameterError", "SceneError", "TopologyError", "PlantError", "OutputError",
+    "ControllerSingularity",
     "ReferenceSingularity", "PlantDiverged", "NativeUnavailable", "RenderingUnavailable",
 ]
 
@@ -47,6 +48,11 @@ class TopologyError(FormationError, ValueError):
     def __init__(self, message: str, link: int | None = None, field: str | None = None):
         super().__init__(message)
         self.link, self.field = link, field
+
+
+class OutputError(FormationError, OSError):
+    """A result cannot be written (the folder is not writable, the disk is full); the CLI
+    says so in one line and exits with code 4."""
 
 
 class PlantError(FormationError, ValueError):

@@ -144,3 +144,31 @@ def test_default_step_is_as_accurate_as_a_ten_times_finer_one():
     assert abs(a["formation_settle_time_s"] - b["formation_settle_time_s"]) <= 0.01
     for name in a["followers"]:
         assert abs(a["followers"][name]["final_position_error_m"] - b["followers"][name]["final_position_error_m"]) < 1e-6
+
+
+def test_an_output_folder_that_cannot_be_made_is_refused_before_the_run(tmp_path, capsys, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    ran = []
+    monkeypatch.setattr(simulation, "run", lambda *a, **k: ran.append(1))
+    assert main(["run", str(PAPER_SCENE), "--out", str(blocker / "out"), "--quiet"]) == 4
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "output folder is not writable" in err[0] and not ran
+
+
+def test_a_write_that_fails_mid_way_is_one_line_exit_4_and_leaves_no_temp_file(tmp_path, capsys, monkeypatch):
+    import errno
+    import os
+
+    real = os.fsync
+
+    def full_disk(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    out = tmp_path / "out"
+    monkeypatch.setattr(os, "fsync", full_disk)
+    assert main(["run", str(PAPER_SCENE), "--out", str(out), "--quiet", "--set", "simulation.duration_s=1.0"]) == 4
+    monkeypatch.setattr(os, "fsync", real)
+    errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("formation-mj: error:")]
+    assert len(errors) == 1 and "No space left on device" in errors[0] and "summary.json" in errors[0]
+    assert [p.name for p in out.iterdir()] == []  # no temporary file left behind

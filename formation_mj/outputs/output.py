@@ -10,7 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_json", "write_npz", "atomic_write_bytes"]
+from formation_mj.errors import OutputError
+
+__all__ = ["write_json", "write_npz", "atomic_write_bytes", "writable_folder"]
 
 _EPOCH = (1980, 1, 1, 0, 0, 0)
 
@@ -25,9 +27,32 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        _remove(tmp)
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        _remove(tmp)
         raise
+
+
+def _remove(path: Path) -> None:
+    try:
+        path.unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
+def writable_folder(path: Path) -> Path:
+    """Create ``path`` if needed and check that a file can be written there, before any
+    simulation runs; raises OutputError."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise OutputError(f"{path}: output folder is not writable: {exc.strerror or exc}") from None
+    return path
 
 
 def write_json(path: Path, data: dict) -> None:
