@@ -130,9 +130,10 @@ def test_a_run_that_raises_is_recorded_and_the_rest_complete(campaign_file, tmp_
         (lambda t: t + '\n[[sample]]\nname = "p"\nkey = "vessels[1].position_m"\nlow = [1.0, 1.0]\nhigh = [0.0, 2.0]\n',
          "sample[0].low", "low <= high"),
         (lambda t: t.replace("[set]", "[set\n"), None, "not valid TOML"),
+        (lambda t: t.replace('name = "tiny"', 'name = "x/../../../escaped"'), "name", "must be a plain name"),
     ],
     ids=["unknown-key", "bad-plant", "missing-base", "empty-values", "bad-index", "invalid-run-scene",
-         "zero-replicates", "bad-report-axis", "low-above-high", "unreadable"],
+         "zero-replicates", "bad-report-axis", "low-above-high", "unreadable", "path-in-name"],
 )
 def test_bad_campaign_file_is_one_line_and_exit_2(campaign_file, tmp_path, capsys, edit, key, problem):
     campaign_file.write_text(edit(CAMPAIGN))

@@ -34,6 +34,7 @@ import dataclasses
 import functools
 import itertools
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -205,6 +206,8 @@ def load_campaign(path: str | Path) -> Campaign:
     file = str(path)
     top = TomlTable(file, "", read_scene_data(path))
     name = top.get("name", "str")
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}", name):  # it names the default output folder
+        raise top.error(f"must be a plain name (letters, digits, '_', '-', '.'; no path), got {name!r}", "name")
     base = (Path(file).resolve().parent / top.get("base", "str")).resolve()
     if not base.is_file():
         raise top.error(f"base scene not found: {base}", "base")
