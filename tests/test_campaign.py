@@ -263,3 +263,33 @@ def test_the_fingerprint_follows_the_scene_the_hull_files_and_the_plant(campaign
     hull = base / "models" / "paper_linear_vessel.xml"
     hull.write_text(hull.read_text().replace("<!--", "<!-- edited"))
     assert load_campaign(copied).fingerprint(0) != before
+
+
+def test_every_sampled_run_is_validated_before_anything_runs(tmp_path, capsys):
+    """A sampled value outside its key's domain in any run, not only the first, is a
+    campaign error before the first run (the first version found 2 of 6 at run time)."""
+    path = tmp_path / "sampled.toml"
+    path.write_text(f"""
+name = "sampled"
+base = "{PAPER_SCENE}"
+plant = "model"
+samples = 40
+seed = 1
+
+[set]
+"simulation.duration_s" = 1.0
+disturbances = [{{ vessel = "vessel2", axis = "y", kind = "sinusoid", bound = 0.0, frequency_hz = 1.0 }}]
+
+[[sample]]
+name = "bound"
+key = "disturbances[0].bound"
+low = -0.2
+high = 1.0
+""")
+    load = lambda: load_campaign(path)  # noqa: E731
+    from formation_mj.config.scene import SceneError
+
+    with pytest.raises(SceneError, match=r"run [1-9]\d*: .*bound"):  # seeded: run 3, not the first
+        load()
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    assert not (tmp_path / "out" / "records").exists()

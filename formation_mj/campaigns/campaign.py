@@ -269,6 +269,8 @@ def load_campaign(path: str | Path) -> Campaign:
 
 
 def _validation_indices(campaign: Campaign) -> list[int]:
-    """Every grid point once (samples only change values within their ranges)."""
-    per_point = campaign.replicates * (campaign.samples if campaign.sampled else 1)
-    return list(range(0, len(campaign), per_point))
+    """Every run where values are sampled (any one of them can fall outside a key's domain);
+    else every grid point once (its replicates differ only by their seed)."""
+    if campaign.sampled:
+        return list(range(len(campaign)))
+    return list(range(0, len(campaign), campaign.replicates))
