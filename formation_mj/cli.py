@@ -77,6 +77,8 @@ def _report(summary: dict) -> str:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, tuple(args.set))
+    if args.video:
+        _video_options(args)  # refused before the run, not after it
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-{args.plant}")
     print(f"running {scene.path} on the {args.plant} plant for {scene.simulation.duration:g} s", file=sys.stderr)
     result = simulation.run(scene, args.plant, progress=None if args.quiet else _progress)
@@ -124,12 +126,18 @@ def _cmd_render(args: argparse.Namespace) -> int:
     from formation_mj.simulation import Trajectory
 
     run = Path(args.run)
+    import zipfile
+
+    _video_options(args)  # bad options are refused before anything is read
     try:
         summary = json.loads((run / "summary.json").read_text())
-        arrays = np.load(run / "trajectory.npz")
-        trajectory = Trajectory.from_arrays(arrays)
-    except (OSError, ValueError, KeyError) as exc:
-        raise SceneError(f"{run}: not a finished run (summary.json and trajectory.npz): {exc}") from None
+        if not isinstance(summary, dict) or not isinstance(summary.get("scene_file"), str):
+            raise ValueError("summary.json names no scene_file")
+        with np.load(run / "trajectory.npz") as arrays:
+            trajectory = Trajectory.from_arrays(arrays)
+    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as exc:
+        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise SceneError(f"{run}: not a finished run (summary.json and trajectory.npz): {message}") from None
     scene = load_scene(summary["scene_file"], tuple(summary.get("scene_overrides", ())))
     if scene.names != trajectory.names:
         raise SceneError(f"{run}: trajectory vessels {trajectory.names} do not match {scene.path} {scene.names}")

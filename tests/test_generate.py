@@ -71,7 +71,8 @@ def test_generated_scene_keeps_the_paper_parameters(tmp_path):
 
 @pytest.mark.parametrize(("field", "value"), [("vessels", 1), ("formation", "circle"), ("topology", "ring"),
                                               ("spacing", 0.0), ("branching", 0), ("initial_error", -1.0),
-                                              ("yaw_law", "gentle"), ("types", ("boat",)), ("types", ())])
+                                              ("yaw_law", "gentle"), ("types", ("boat",)), ("types", ()),
+                                              ("seed", -1)])
 def test_bad_fleet_spec_names_the_field(field, value):
     with pytest.raises(ParameterError, match=field):
         FleetSpec(**{"vessels": 5, field: value})

@@ -113,6 +113,40 @@ def test_bad_video_options_are_a_clear_error(tmp_path, capsys):
                  "--set", "simulation.duration_s=0.5"]) == 0
     assert main(["render", str(out), "--fps", "0"]) == 2
     assert "fps must be positive" in capsys.readouterr().err
+    for option, value, problem in (("--trail-s", "nan", "trail_s must be finite"), ("--speed", "inf", "speed must be finite"),
+                                   ("--fps", "1e12", "fps must be at most 240"),
+                                   ("--width", "100000", "width must be at most 7680")):
+        assert main(["render", str(out), option, value]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and problem in err[0], (option, err)
+
+
+def test_run_with_video_refuses_bad_options_before_simulating(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(simulation, "run", lambda *a, **k: pytest.fail("the run started"))
+    assert main(["run", str(PAPER_SCENE), "--out", str(tmp_path / "r"), "--video", "--fps", "0", "--quiet"]) == 2
+    assert "fps must be positive" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("damage", ["empty", "truncated", "crc", "bad-summary"])
+def test_render_of_a_damaged_run_folder_is_one_line(tmp_path, capsys, damage):
+    out = tmp_path / "run"
+    assert main(["run", str(PAPER_SCENE), "--plant", "model", "--out", str(out), "--quiet",
+                 "--set", "simulation.duration_s=0.5"]) == 0
+    npz = out / "trajectory.npz"
+    data = npz.read_bytes()
+    if damage == "empty":
+        npz.write_bytes(b"")
+    elif damage == "truncated":
+        npz.write_bytes(data[: len(data) // 2])
+    elif damage == "crc":
+        middle = len(data) // 2
+        npz.write_bytes(data[:middle] + bytes([data[middle] ^ 0xFF]) + data[middle + 1:])
+    else:
+        (out / "summary.json").write_text('{"scene_file": 3}')
+    capsys.readouterr()
+    assert main(["render", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a finished run" in err[0] and "Traceback" not in err[0]
 
 
 def test_a_wide_fleet_is_drawn_over_water_with_a_summary_caption(gl_available, tmp_path):

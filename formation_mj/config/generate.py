@@ -70,6 +70,8 @@ class FleetSpec:
             raise ParameterError(f"must be a non-empty list of 'linear' and 'nonlinear', got {self.types!r}", field="types")
         if self.yaw_law not in YAW_LAWS:
             raise ParameterError(f"must be one of {', '.join(YAW_LAWS)}, got {self.yaw_law!r}", field="yaw_law")
+        if isinstance(self.seed, bool) or not (isinstance(self.seed, int) and self.seed >= 0):
+            raise ParameterError(f"must be an integer >= 0, got {self.seed!r}", field="seed")
         if not (isinstance(self.branching, int) and self.branching >= 1):
             raise ParameterError(f"must be an integer >= 1, got {self.branching!r}", field="branching")
         for name in ("spacing", "duration"):

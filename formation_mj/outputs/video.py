@@ -38,6 +38,9 @@ SLOT_RADIUS_M = 0.08
 WATER_Z = 0.002  # overlays float just above the water plane, m
 
 
+MAX_FPS = 240.0  # frames per second of video
+MAX_SIZE = (7680, 4320)  # px: 8K
+
 @dataclasses.dataclass(frozen=True)
 class VideoOptions:
     """What a video looks like."""
@@ -54,11 +57,17 @@ class VideoOptions:
     def __post_init__(self) -> None:
         if self.camera not in CAMERAS:
             raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, got {self.camera!r}")
+        for name in ("fps", "width", "height", "speed", "margin", "trail_s"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
         for name in ("fps", "width", "height", "speed", "margin"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
-        if self.multisamples < 0:
-            raise ValueError(f"multisamples must be >= 0, got {self.multisamples!r}")
+        for name, most in (("fps", MAX_FPS), ("width", MAX_SIZE[0]), ("height", MAX_SIZE[1])):
+            if getattr(self, name) > most:
+                raise ValueError(f"{name} must be at most {most}, got {getattr(self, name)!r}")
+        if not 0 <= self.multisamples <= 16:
+            raise ValueError(f"multisamples must be between 0 and 16, got {self.multisamples!r}")
         if self.trail_s < 0:
             raise ValueError(f"trail_s must be >= 0, got {self.trail_s!r}")
 
