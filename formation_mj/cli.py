@@ -404,11 +404,16 @@ def main(argv: list[str] | None = None) -> int:
                 return 3
         return args.func(args)
     except (SceneError, PlantError) as exc:
-        print(f"formation-mj: error: {exc}", file=sys.stderr)
+        print(f"formation-mj: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except OutputError as exc:
-        print(f"formation-mj: error: {exc}", file=sys.stderr)
+        print(f"formation-mj: error: {_one_line(exc)}", file=sys.stderr)
         return 4
+
+
+def _one_line(exc: Exception) -> str:
+    """The message on one line, whatever a path or a value in it holds."""
+    return str(exc).replace("\r", "\\r").replace("\n", "\\n")
 
 
 if __name__ == "__main__":

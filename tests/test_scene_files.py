@@ -260,6 +260,15 @@ OVERRIDE_CASES = [
     ("unknown-key", ("controller.k4=1",), "controller.k4", "unknown key"),
     ("unknown-table", ("controler.k1=1",), "controler", "unknown key"),
     ("out-of-range", ("controller.k1=-1",), "controller.k1", "must be positive, got -1.0"),
+    ("value-with-a-newline", ("simulation.duration_s=1.0\nname = 'other'",), "--set simulation.duration_s",
+     "the value must be one line"),
+    ("value-too-long", ("controller.k1=" + "9" * 5000,), "--set controller.k1", "longer than 1000 characters"),
+    ("trajectory-too-large", ("simulation.duration_s=1e6",), "simulation.duration_s", "more than the 8 GiB limit"),
+    ("too-many-control-periods", ("simulation.duration_s=1e12",), "simulation.duration_s",
+     "more than 100000000 control periods"),
+    ("extreme-step-ratio", ("simulation.physics_step_s=1e-300",), "simulation.physics_step_s",
+     "physics steps per control period"),
+    ("huge-delay", ("network.delay_steps=100000000000000000000",), "network.delay_steps", "between 0 and 100000"),
     ("wrong-type", ('simulation.seed="zero"',), "simulation.seed", "expected an integer, got 'zero' (str)"),
     ("non-finite", ("vessel_types.linear.m11=nan",), "vessel_types.linear.m11", "must be finite, got nan"),
     ("second-of-two-bad", ("controller.k1=2", "controller.k2=0"), "controller.k2", "must be positive"),
@@ -355,3 +364,25 @@ def test_cli_missing_file(tmp_path, capsys):
     path = tmp_path / "absent.toml"
     message = _run_cli(capsys, path, tmp_path / "out")
     assert message == f"{path}: cannot read: No such file or directory"
+
+
+def test_a_device_as_the_scene_file_is_refused_after_a_bounded_read():
+    with pytest.raises(SceneError, match=r"/dev/zero: larger than 16 MiB"):
+        load_scene("/dev/zero")
+
+
+def test_a_newline_in_a_path_stays_a_one_line_error(capsys):
+    from formation_mj.cli import main
+
+    assert main(["run", "scenes/pa\nper.toml", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pa\\nper.toml" in err[0]
+
+
+def test_a_campaign_of_too_many_runs_is_refused(tmp_path):
+    from formation_mj.campaigns.campaign import load_campaign
+
+    path = tmp_path / "big.toml"
+    path.write_text(f'name = "big"\nbase = "{REFERENCE}"\nreplicates = 1000000000\n')
+    with pytest.raises(SceneError, match="replicates: 1000000000 runs .* is more than 100000"):
+        load_campaign(path)

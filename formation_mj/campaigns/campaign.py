@@ -43,7 +43,9 @@ import numpy as np
 from formation_mj.config.scene import Scene, SceneError, TomlTable, parse_scene, read_scene_data, set_key
 from formation_mj.simulation import PLANTS
 
-__all__ = ["Campaign", "GridAxis", "SampledAxis", "RunSpec", "load_campaign"]
+__all__ = ["Campaign", "GridAxis", "SampledAxis", "RunSpec", "load_campaign", "MAX_RUNS"]
+
+MAX_RUNS = 100_000  # runs in one campaign (each validated up front, each a record file)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -258,6 +260,10 @@ def load_campaign(path: str | Path) -> Campaign:
         raise top.error("axis names must be unique", "grid")
     if report_x is not None and report_x not in names:
         raise top.error(f"x must name an axis ({', '.join(names)}), got {report_x!r}", "report.x")
+    runs = math.prod(len(a.values) for a in grid) * replicates * (samples if sampled else 1)
+    if runs > MAX_RUNS:
+        raise top.error(f"{runs} runs (grid points x replicates x samples) is more than {MAX_RUNS}; "
+                        "split the campaign", "grid" if grid else "replicates")
     campaign = Campaign(file, name, base, read_scene_data(base), plant, fixed, tuple(grid), tuple(sampled),
                         samples, replicates, seed, window, report_x)
     for index in _validation_indices(campaign):

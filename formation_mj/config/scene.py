@@ -43,6 +43,11 @@ __all__ = [
 ]
 
 INTEGRATORS = ("rk4", "adaptive")
+MAX_FILE_BYTES = 16 * 2**20  # a scene or campaign file
+MAX_LITERAL = 1000  # characters of one --set value
+MAX_TRAJECTORY_BYTES = 8 * 2**30  # what one run may record in memory (Scene.record_bytes)
+MAX_SUBSTEPS = 1_000_000  # physics steps per control period
+MAX_CONTROL_STEPS = 100_000_000  # control periods in one run
 ENGINES = ("auto", "native", "python")  # formation_mj.plants.mujoco_plant
 GAIN_KEYS = ("lambda1", "lambda2", "lambda3", "k1", "k2", "k3")  # required: the paper's gains
 LAW_KEYS = ("epsilon", "psi_ratio_bound", "yaw_gain_bound", "sway_gain", "slope_scale", "target_bound")
@@ -160,6 +165,12 @@ class Scene:
     def input_limits(self) -> np.ndarray:
         """Bounds on each vessel's |tau1| (m/s^2) and |tau2| (rad/s^2), shape (N, 2); inf = none."""
         return np.array([v.type.input_limits for v in self.vessels])
+
+    @property
+    def record_bytes(self) -> int:
+        """Memory the run's trajectory takes (simulation.Trajectory), bytes."""
+        n, f = len(self.vessels), len(self.topology.order)
+        return (self.simulation.control_steps + 1) * (8 * (3 + 3 + 2) * n + n + 8 * (3 + 3 + 3 + 1) * f + f)
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Initial poses q0 (N, 3) and body velocities v0 (N, 3)."""
@@ -302,12 +313,16 @@ def _simulation(top: TomlTable) -> Simulation:
     if sim.integrator not in INTEGRATORS:
         raise t.error(f"must be one of {', '.join(INTEGRATORS)}, got {sim.integrator!r}", "integrator")
     ratio = sim.control_period / sim.physics_step
+    if not ratio <= MAX_SUBSTEPS:
+        raise t.error(f"more than {MAX_SUBSTEPS} physics steps per control period ({ratio:.3g})", "physics_step_s")
     if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise t.error(
             f"control period {sim.control_period} s is not a whole multiple of physics_step_s = {sim.physics_step} s",
             "control_period_s",
         )
     steps = sim.duration / sim.control_period
+    if not steps <= MAX_CONTROL_STEPS:
+        raise t.error(f"more than {MAX_CONTROL_STEPS} control periods ({steps:.3g})", "duration_s")
     if abs(steps - round(steps)) > 1e-9 * steps:
         raise t.error(
             f"duration {sim.duration} s is not a whole multiple of control_period_s = {sim.control_period} s",
@@ -528,10 +543,15 @@ def parse_scene(data: dict, file: str) -> Scene:
     top.finish()
     # Leader first, as Topology.vessels orders them.
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
-    return Scene(
+    scene = Scene(
         file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings,
         network, current,
     )
+    if scene.record_bytes > MAX_TRAJECTORY_BYTES:
+        raise top.error(f"the run would record {scene.record_bytes / 2**30:.3g} GiB, more than the "
+                        f"{MAX_TRAJECTORY_BYTES // 2**30} GiB limit: shorten it or lengthen control_period_s",
+                        "simulation.duration_s")
+    return scene
 
 
 _INDEXED = re.compile(r"^([A-Za-z0-9_-]+)\[(\d+)\]$")
@@ -572,10 +592,14 @@ def set_key(data: dict, key: str, value: Any, file: str) -> None:
 def _override(data: dict, assignment: str, file: str) -> None:
     key, sep, literal = assignment.partition("=")
     if not sep or not key.strip():
-        raise SceneError(f"{file}: --set {assignment!r}: expected KEY=VALUE (e.g. controller.epsilon=1e-5)")
+        raise SceneError(f"{file}: --set {assignment!r}: expected KEY=VALUE (e.g. controller.k1=3.0)")
+    if "\n" in literal or "\r" in literal:  # TOML would read the rest as more keys of its own
+        raise SceneError(f"{file}: --set {key}: the value must be one line")
+    if len(literal) > MAX_LITERAL:
+        raise SceneError(f"{file}: --set {key}: the value is longer than {MAX_LITERAL} characters")
     try:
         value = tomllib.loads(f"v = {literal.strip()}")["v"]
-    except tomllib.TOMLDecodeError as exc:
+    except ValueError as exc:  # TOMLDecodeError, and integers over 4300 digits
         raise SceneError(f"{file}: --set {key}: value is not a TOML literal ({exc})") from None
     try:
         set_key(data, key, value, file)
@@ -591,7 +615,12 @@ def read_scene_data(path: str | Path) -> dict:
     """
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f)
+            text = f.read(MAX_FILE_BYTES + 1)  # a bounded read: /dev/zero is a file too
+        if len(text) > MAX_FILE_BYTES:
+            raise SceneError(f"{path}: larger than {MAX_FILE_BYTES // 2**20} MiB: not a scene file")
+        return tomllib.loads(text.decode())
+    except SceneError:
+        raise
     except OSError as exc:
         raise SceneError(f"{path}: cannot read: {exc.strerror}") from None
     except ValueError as exc:  # TOMLDecodeError, UnicodeDecodeError, integers over 4300 digits

@@ -32,7 +32,9 @@ from formation_mj.control.reference import ReferenceOptions
 from formation_mj.control.topology import Topology
 from formation_mj.dynamics.vessel import VesselModel
 
-__all__ = ["NetworkController", "NetworkFaults", "NetworkOutput"]
+__all__ = ["NetworkController", "NetworkFaults", "NetworkOutput", "MAX_DELAY_STEPS"]
+
+MAX_DELAY_STEPS = 100_000  # control periods (1,000 s at 10 ms): every delayed instant is held in memory
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,8 +53,9 @@ class NetworkFaults:
         for name in ("position_noise", "velocity_noise"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ParameterError(f"must be >= 0, got {getattr(self, name)!r}", field=name)
-        if self.delay_steps < 0:
-            raise ParameterError(f"must be >= 0, got {self.delay_steps!r}", field="delay_steps")
+        if not 0 <= self.delay_steps <= MAX_DELAY_STEPS:
+            raise ParameterError(f"must be between 0 and {MAX_DELAY_STEPS}, got {self.delay_steps!r}",
+                                 field="delay_steps")
         if not 0.0 <= self.loss_probability < 1.0:
             raise ParameterError(f"must be in [0, 1), got {self.loss_probability!r}", field="loss_probability")
 
