@@ -293,3 +293,13 @@ high = 1.0
         load()
     assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
     assert not (tmp_path / "out" / "records").exists()
+
+
+def test_an_unreachable_scheduler_is_one_line_and_a_recorded_campaign_needs_none(campaign_file, tmp_path, capsys):
+    out = tmp_path / "out"
+    bad = "tcp://127.0.0.1:9"  # the discard port: nothing listens there
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet", "--scheduler", bad]) == 2
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert len(errors) == 1 and "cannot reach the Dask scheduler" in errors[0]
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet", "--scheduler", bad]) == 0

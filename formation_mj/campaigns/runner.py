@@ -141,12 +141,17 @@ def _dask(campaign: Campaign, pending: list[int], workers: int, scheduler: str) 
         from dask.distributed import Client, LocalCluster, as_completed as dask_completed
     except ImportError:
         raise RuntimeError("--scheduler needs Dask: pip install 'formation-mj[dask]'") from None
-    if scheduler == "local":
+    if scheduler == "local":  # on loopback only, and no dashboard on its fixed port 8787
         with _one_thread_per_worker():
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address="127.0.0.1:0",
+                                   scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
         client = Client(cluster)
     else:
-        cluster, client = None, Client(scheduler)
+        try:
+            cluster, client = None, Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise RuntimeError(f"cannot reach the Dask scheduler {scheduler}: {str(exc).splitlines()[0]}") from None
     try:
         futures = [client.submit(execute, campaign, index, pure=False) for index in pending]
         for future in dask_completed(futures):
@@ -177,6 +182,8 @@ def run_campaign(campaign: Campaign, out: Path, *, workers: int = 1, scheduler: 
     started, already = time.perf_counter(), len(done)
     if progress and pending:
         progress(len(done), len(campaign), started, already)
+    if not pending:  # every run is recorded: no pool, no scheduler to reach
+        return dict(sorted(done.items()))
     source = _dask(campaign, pending, workers, scheduler) if scheduler else _local(campaign, pending, workers)
     for record in source:
         _write(out, record)
