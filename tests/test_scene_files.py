@@ -386,3 +386,42 @@ def test_a_campaign_of_too_many_runs_is_refused(tmp_path):
     path.write_text(f'name = "big"\nbase = "{REFERENCE}"\nreplicates = 1000000000\n')
     with pytest.raises(SceneError, match="replicates: 1000000000 runs .* is more than 100000"):
         load_campaign(path)
+
+
+LINEAR_HULL = ROOT / "models" / "paper_linear_vessel.xml"
+
+
+@pytest.mark.parametrize("case, content, problem", [
+    ("not-xml", None, "is not an MJCF file (.xml)"),
+    ("not-mjcf", "<html><body/></html>", "is not an MJCF model MuJoCo can read"),
+    ("truncated", LINEAR_HULL.read_text()[:900], "is not an MJCF model MuJoCo can read"),
+    ("no-vessel-body", LINEAR_HULL.read_text().replace('body name="vessel"', 'body name="boat"'),
+     "has no body named 'vessel'"),
+    ("no-motors", LINEAR_HULL.read_text().replace('<motor name="surge"', '<!-- ').replace(
+        '<motor name="yaw" joint="yaw"/>', ' -->'), "needs a motor named 'surge'"),
+    ("yaw-a-slide", LINEAR_HULL.read_text().replace('name="yaw" type="hinge"', 'name="yaw" type="slide"'),
+     "needs a hinge joint named 'yaw'"),
+    ("include-outside", LINEAR_HULL.read_text().replace("<worldbody>", '<include file="/etc/hostname"/><worldbody>'),
+     "outside its own folder"),
+    ("include-itself", LINEAR_HULL.read_text().replace("<worldbody>", '<include file="hull.xml"/><worldbody>'),
+     "is not an MJCF model MuJoCo can read"),
+    ("nul-byte", LINEAR_HULL.read_text().replace("<worldbody>", "<worldbody>\0"), "NUL byte"),
+])
+def test_a_hull_file_that_breaks_the_naming_contract_is_a_scene_error(tmp_path, case, content, problem):
+    hull = tmp_path / ("passwd" if case == "not-xml" else "hull.xml")
+    hull.write_text("root:x:0:0\n" if content is None else content)
+    with pytest.raises(SceneError) as info:
+        load_scene(REFERENCE, (f"vessel_types.linear.mjcf='{hull}'",))
+    message = str(info.value)
+    assert "vessel_types.linear.mjcf" in message and problem in message and "\n" not in message
+
+
+@pytest.mark.parametrize("assignment, key, problem", [
+    ("vessel_types.linear.m11=1e-300", "vessel_types.linear.m11", "must be between 1e-06 and 1e+09"),
+    ('vessels[1].name="a\\u0000b"', "vessels[1].name", "printable name"),
+    ("vessels[1].name='a/b'", "vessels[1].name", "without '/'"),
+])
+def test_degenerate_masses_and_names_are_scene_errors(assignment, key, problem):
+    with pytest.raises(SceneError) as info:
+        load_scene(REFERENCE, (assignment,))
+    assert key in str(info.value) and problem in str(info.value)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from formation_mj.config.hull import check_hull
 from formation_mj.control.controller import Gains
 from formation_mj.control.leader import LeaderSchedule, Segment
 from formation_mj.control.network import NetworkFaults
@@ -348,6 +349,9 @@ def _vessel_types(top: TomlTable, folder: Path) -> dict[str, VesselType]:
         mjcf = (folder / t.get("mjcf", "str")).resolve()
         if not mjcf.is_file():
             raise t.error(f"MJCF file not found: {mjcf}", "mjcf")
+        problem = check_hull(mjcf)  # the naming contract the plants rely on (config/hull.py)
+        if problem:
+            raise t.error(problem, "mjcf")
         limits = [_positive(t, key, default=math.inf) for key in ("surge_force_limit_n", "yaw_moment_limit_nm")]
         t.finish()
         out[name] = VesselType(name, _build(t, None, VesselModel, inertia, damp), mjcf, *limits)
@@ -387,6 +391,8 @@ def _vessels(top: TomlTable, types: dict[str, VesselType]) -> tuple[VesselSpec, 
     specs = []
     for t in top.tables("vessels"):
         name = t.get("name", "str")
+        if not name or not name.isprintable() or "/" in name:  # it prefixes MuJoCo names and labels figures
+            raise t.error(f"must be a non-empty printable name without '/', got {name!r}", "name")
         type_name = t.get("type", "str")
         if type_name not in types:
             raise t.error(f"unknown vessel type {type_name!r} (known: {', '.join(sorted(types))})", "type")

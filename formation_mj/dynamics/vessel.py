@@ -36,6 +36,9 @@ __all__ = [
 ]
 
 
+MIN_INERTIA, MAX_INERTIA = 1e-6, 1e9  # kg or kg m^2: below, MuJoCo refuses the body; above, no vessel
+
+
 def _require(name: str, value: float, *, positive: bool) -> None:
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         raise ParameterError(f"must be a number, got {value!r}", field=name)
@@ -58,6 +61,9 @@ class Inertia:
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             _require(field.name, getattr(self, field.name), positive=True)
+            if not MIN_INERTIA <= getattr(self, field.name) <= MAX_INERTIA:
+                raise ParameterError(f"must be between {MIN_INERTIA:g} and {MAX_INERTIA:g}, got "
+                                     f"{getattr(self, field.name)!r}", field=field.name)
 
     @property
     def eta(self) -> float:

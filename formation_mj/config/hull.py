@@ -1,0 +1,77 @@
+"""The naming contract of a hull file, checked when a scene loads.
+
+A vessel type's ``mjcf`` must be an MJCF model (MuJoCo parses it) with:
+
+* a body ``vessel`` with the joints ``x`` and ``y`` (slides along the world x and y axes)
+  and ``yaw`` (a hinge about z), the body origin at the centre of mass;
+* geoms ``hull`` (the shape MuJoCo's fluid model and contacts use) and ``hull_visual``;
+* a motor ``surge`` acting through a site of the body (a force along the hull) and a motor
+  ``yaw`` acting on the ``yaw`` joint;
+* no ``<include>`` of a file outside the hull file's own folder.
+
+The plants rely on every name (``plants.mjcf``); a file that breaks the contract is a
+one-line scene error here instead of a failure when the plant is built.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+from pathlib import Path
+
+__all__ = ["check_hull", "MAX_HULL_BYTES"]
+
+MAX_HULL_BYTES = 16 * 2**20
+_INCLUDE = re.compile(rb"<\s*include\b[^>]*\bfile\s*=\s*[\"']([^\"']*)[\"']", re.IGNORECASE)
+
+
+def check_hull(path: Path) -> str | None:
+    """What is wrong with the hull file at ``path``, or None if it meets the contract."""
+    try:
+        info = path.stat()
+    except OSError as exc:
+        return f"cannot read {path}: {exc.strerror}"
+    return _check(str(path), info.st_mtime_ns, info.st_size)
+
+
+@functools.lru_cache(maxsize=64)
+def _check(path: str, mtime_ns: int, size: int) -> str | None:
+    if Path(path).suffix.lower() != ".xml":
+        return f"{path} is not an MJCF file (.xml)"
+    if size > MAX_HULL_BYTES:
+        return f"{path} is larger than {MAX_HULL_BYTES // 2**20} MiB: not a hull file"
+    try:
+        text = Path(path).read_bytes()
+    except OSError as exc:
+        return f"cannot read {path}: {exc.strerror}"
+    if b"\0" in text:
+        return f"{path} holds a NUL byte: not an MJCF file"
+    folder = Path(path).resolve().parent
+    for match in _INCLUDE.finditer(text):
+        target = (folder / match.group(1).decode(errors="replace")).resolve()
+        if target != folder and folder not in target.parents:
+            return f"{path} includes {target}, outside its own folder"
+    import mujoco  # only where a scene is loaded, and only once per hull file
+
+    try:
+        spec = mujoco.MjSpec.from_file(path)
+    except Exception as exc:  # noqa: BLE001 - MuJoCo's parser raises ValueError, and others on odd input
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        return f"{path} is not an MJCF model MuJoCo can read: {first}"
+    body = spec.body("vessel")
+    if body is None:
+        return f"{path} has no body named 'vessel'"
+    joints = {j.name: j for j in body.joints}
+    for name, kind in (("x", mujoco.mjtJoint.mjJNT_SLIDE), ("y", mujoco.mjtJoint.mjJNT_SLIDE),
+                       ("yaw", mujoco.mjtJoint.mjJNT_HINGE)):
+        if name not in joints or joints[name].type != kind:
+            return f"{path}: body 'vessel' needs a {'slide' if name != 'yaw' else 'hinge'} joint named {name!r}"
+    for geom in ("hull", "hull_visual"):
+        if spec.geom(geom) is None:
+            return f"{path} has no geom named {geom!r}"
+    surge, yaw = spec.actuator("surge"), spec.actuator("yaw")
+    if surge is None or surge.trntype != mujoco.mjtTrn.mjTRN_SITE or spec.site(surge.target) is None:
+        return f"{path} needs a motor named 'surge' acting through a site of body 'vessel'"
+    if yaw is None or yaw.trntype != mujoco.mjtTrn.mjTRN_JOINT or yaw.target != "yaw":
+        return f"{path} needs a motor named 'yaw' acting on joint 'yaw'"
+    return None
