@@ -76,7 +76,7 @@ def _report(summary: dict) -> str:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    scene = load_scene(args.scene, tuple(args.set))
+    scene = load_scene(args.scene, tuple(args.set), force=args.force)
     if args.video:
         _video_options(args)  # refused before the run, not after it
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-{args.plant}")
@@ -148,9 +148,9 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from formation_mj.campaigns.campaign import load_campaign
     from formation_mj.campaigns.report import write_report
-    from formation_mj.campaigns.runner import run_campaign
+    from formation_mj.campaigns.runner import CampaignInterrupted, run_campaign
 
-    campaign = load_campaign(args.campaign)
+    campaign = load_campaign(args.campaign, force=args.force)
     if args.workers < 1:
         raise SceneError(f"--workers must be >= 1, got {args.workers}")
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"campaign-{campaign.name}")
@@ -175,6 +175,12 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
                                    progress=None if args.quiet else _campaign_progress)
         except RuntimeError as exc:
             raise SceneError(str(exc)) from None
+        except (KeyboardInterrupt, CampaignInterrupted) as exc:
+            name = str(exc) or "SIGINT"
+            recorded = len(list((out / "records").glob("run_*.json")))
+            print(f"formation-mj: campaign stopped by {name}: {recorded} of {len(campaign)} runs recorded in "
+                  f"{out}; the same command resumes it", file=sys.stderr)
+            return 143 if name == "SIGTERM" else 130
     files = write_report(records, out, x=campaign.report_x)
     counts = {status: sum(r["status"] == status for r in records.values()) for status in ("ok", "diverged", "error")}
     print(f"{len(records)} runs recorded in {out}/records ({counts['ok']} ok, {counts['diverged']} diverged, "
@@ -238,7 +244,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from formation_mj import validation
 
-    scene = load_scene(args.scene, tuple(args.set))
+    scene = load_scene(args.scene, tuple(args.set), force=args.force)
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-validation")
     print(f"validating {scene.path} on {', '.join(validation.VALIDATED_PLANTS)}", file=sys.stderr)
     results, report = validation.validate(scene)
@@ -259,7 +265,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     from formation_mj.plants import fluid
     from formation_mj.plants.spec import plant_spec
 
-    scene = load_scene(args.scene, tuple(args.set))
+    scene = load_scene(args.scene, tuple(args.set), force=args.force)
     result = fluid.calibrate(plant_spec(scene))
     speeds = scene.mujoco.calibration_speeds
     print(f"fluid calibration of {scene.path} over |vx| <= {speeds[0]} m/s, |vy| <= {speeds[1]} m/s, "
@@ -335,6 +341,7 @@ def _scene_command(sub, name: str, help: str, default_out: str | None) -> argpar
     parser.add_argument("--out", help=f"output folder (default: {default_out})" if default_out else "also write its JSON here")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene key, e.g. --set controller.epsilon=0 (a TOML literal)")
+    parser.add_argument("--force", action="store_true", help="lift the size limits (README, 'Scene files')")
     return parser
 
 
@@ -359,6 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     camp.add_argument("--scheduler", help="Dask scheduler address, or 'local' for a Dask LocalCluster of --workers")
     camp.add_argument("--quiet", action="store_true", help="no progress bar")
+    camp.add_argument("--force", action="store_true", help="lift the size limits (README, 'Scene files')")
     camp.add_argument("--fresh", action="store_true",
                       help="discard the records of another (or an edited) campaign in --out instead of refusing")
     camp.set_defaults(func=_cmd_campaign)

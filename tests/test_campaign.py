@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -303,3 +304,32 @@ def test_an_unreachable_scheduler_is_one_line_and_a_recorded_campaign_needs_none
     assert len(errors) == 1 and "cannot reach the Dask scheduler" in errors[0]
     assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
     assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet", "--scheduler", bad]) == 0
+
+
+def _children(pid: int) -> set[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True).stdout
+    return {int(x) for x in out.split()}
+
+
+def test_sigterm_to_the_campaign_alone_stops_its_workers_at_once(campaign_file, tmp_path):
+    """Runs of ~25 s each: without the stop, orphaned workers would finish them first."""
+    slow = campaign_file.read_text().replace('"simulation.duration_s" = 2.0', '"simulation.duration_s" = 600.0')
+    campaign_file.write_text(slow)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "formation_mj.cli", "campaign", str(campaign_file), "--out", str(out), "--quiet",
+               "--workers", "2"]
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(_children(process.pid)) < 2:
+        time.sleep(0.1)
+    time.sleep(3.0)  # the workers are inside their first runs
+    workers = _children(process.pid)
+    assert workers
+    process.send_signal(signal.SIGTERM)  # the main process only, as a scheduler or a user's kill would
+    assert process.wait(timeout=20) == 143
+    assert "campaign stopped by SIGTERM" in process.stderr.read()
+    time.sleep(1.0)
+    alive = [pid for pid in workers if os.path.exists(f"/proc/{pid}")
+             and "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()]
+    assert alive == []  # stopped, not left to finish their runs
+    assert list((out / "records").glob("run_*.json")) == []  # and no partial record

@@ -269,6 +269,8 @@ OVERRIDE_CASES = [
     ("extreme-step-ratio", ("simulation.physics_step_s=1e-300",), "simulation.physics_step_s",
      "physics steps per control period"),
     ("huge-delay", ("network.delay_steps=100000000000000000000",), "network.delay_steps", "between 0 and 100000"),
+    ("tiny-calibration-speeds", ("mujoco.calibration_speeds=[1e-12, 1e-12, 1e-12]",), "mujoco.calibration_speeds",
+     "between 0.001 and 100"),
     ("wrong-type", ('simulation.seed="zero"',), "simulation.seed", "expected an integer, got 'zero' (str)"),
     ("non-finite", ("vessel_types.linear.m11=nan",), "vessel_types.linear.m11", "must be finite, got nan"),
     ("second-of-two-bad", ("controller.k1=2", "controller.k2=0"), "controller.k2", "must be positive"),
@@ -425,3 +427,15 @@ def test_degenerate_masses_and_names_are_scene_errors(assignment, key, problem):
     with pytest.raises(SceneError) as info:
         load_scene(REFERENCE, (assignment,))
     assert key in str(info.value) and problem in str(info.value)
+
+
+def test_force_lifts_the_size_limits_and_only_them(tmp_path):
+    from formation_mj.campaigns.campaign import load_campaign
+
+    scene = load_scene(REFERENCE, ("simulation.duration_s=1e6",), force=True)
+    assert scene.record_bytes > 8 * 2**30
+    with pytest.raises(SceneError, match="must be positive"):
+        load_scene(REFERENCE, ("simulation.duration_s=-1",), force=True)
+    path = tmp_path / "big.toml"
+    path.write_text(f'name = "big"\nbase = "{REFERENCE}"\nplant = "model"\nreplicates = 100001\n')
+    assert len(load_campaign(path, force=True)) == 100001

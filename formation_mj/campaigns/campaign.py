@@ -90,6 +90,7 @@ class Campaign:
     seed: int
     ultimate_window: float  # fraction of the run at its end
     report_x: str | None  # parameter on the x axis of the report plots
+    force: bool = False  # lift the size limits (MAX_RUNS, the trajectory memory of each run)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -136,7 +137,7 @@ class Campaign:
 
     def scene(self, spec: RunSpec) -> Scene:
         """The validated scene of one run (raises SceneError naming the campaign file)."""
-        return parse_scene(self.scene_data(spec), str(self.base))
+        return parse_scene(self.scene_data(spec), str(self.base), force=self.force)
 
     def fingerprint(self, index: int) -> str:
         """SHA-256 of what produces run ``index``: its resolved scene, the hull files it
@@ -199,7 +200,7 @@ def _axis_values(table: TomlTable, name: str) -> tuple[Any, ...]:
     return tuple(values)
 
 
-def load_campaign(path: str | Path) -> Campaign:
+def load_campaign(path: str | Path, *, force: bool = False) -> Campaign:
     """Read and validate a campaign file; every run's scene is checked before returning.
 
     Raises:
@@ -261,11 +262,11 @@ def load_campaign(path: str | Path) -> Campaign:
     if report_x is not None and report_x not in names:
         raise top.error(f"x must name an axis ({', '.join(names)}), got {report_x!r}", "report.x")
     runs = math.prod(len(a.values) for a in grid) * replicates * (samples if sampled else 1)
-    if runs > MAX_RUNS:
+    if runs > MAX_RUNS and not force:
         raise top.error(f"{runs} runs (grid points x replicates x samples) is more than {MAX_RUNS}; "
-                        "split the campaign", "grid" if grid else "replicates")
+                        "split the campaign, or --force", "grid" if grid else "replicates")
     campaign = Campaign(file, name, base, read_scene_data(base), plant, fixed, tuple(grid), tuple(sampled),
-                        samples, replicates, seed, window, report_x)
+                        samples, replicates, seed, window, report_x, force)
     for index in _validation_indices(campaign):
         try:
             campaign.scene(campaign.run(index))

@@ -13,7 +13,9 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
@@ -26,7 +28,7 @@ import numpy as np
 from formation_mj.campaigns.campaign import Campaign
 from formation_mj.outputs.output import atomic_write_bytes
 
-__all__ = ["execute", "run_campaign", "record_path", "read_records", "ultimate_bounds"]
+__all__ = ["execute", "run_campaign", "record_path", "read_records", "ultimate_bounds", "CampaignInterrupted"]
 
 
 def record_path(out: Path, index: int) -> Path:
@@ -125,15 +127,44 @@ def _one_thread_per_worker() -> Iterator[None]:
                 os.environ.pop(name, None)
 
 
+class CampaignInterrupted(Exception):
+    """SIGTERM reached the campaign: its workers were stopped; the records so far are whole."""
+
+
+@contextlib.contextmanager
+def _stop_on_sigterm() -> Iterator[None]:
+    """SIGTERM raises CampaignInterrupted in the main thread (SIGINT raises KeyboardInterrupt)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise CampaignInterrupted(signal.Signals(signum).name)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def _local(campaign: Campaign, pending: list[int], workers: int) -> Iterable[dict]:
     if workers == 1:
         for index in pending:
             yield execute(campaign, index)
         return
-    with _one_thread_per_worker(), ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    with _one_thread_per_worker():
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    try:
         futures = [pool.submit(execute, campaign, index) for index in pending]
         for future in as_completed(futures):
             yield future.result()
+    except BaseException:  # interrupted (or closed early): stop the workers now, not after their runs
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
 
 
 def _dask(campaign: Campaign, pending: list[int], workers: int, scheduler: str) -> Iterable[dict]:
@@ -185,9 +216,15 @@ def run_campaign(campaign: Campaign, out: Path, *, workers: int = 1, scheduler: 
     if not pending:  # every run is recorded: no pool, no scheduler to reach
         return dict(sorted(done.items()))
     source = _dask(campaign, pending, workers, scheduler) if scheduler else _local(campaign, pending, workers)
-    for record in source:
-        _write(out, record)
-        done[record["index"]] = record
-        if progress:
-            progress(len(done), len(campaign), started, already)
+    with _stop_on_sigterm():
+        try:
+            for record in source:
+                _write(out, record)
+                done[record["index"]] = record
+                if progress:
+                    progress(len(done), len(campaign), started, already)
+        finally:
+            close = getattr(source, "close", None)
+            if close is not None:
+                close()  # the pool's workers stop with it
     return dict(sorted(done.items()))

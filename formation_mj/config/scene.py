@@ -376,8 +376,9 @@ def _scaled(table: TomlTable, model: VesselModel) -> VesselModel:
 def _mujoco(top: TomlTable) -> MujocoSettings:
     t = top.table("mujoco", required=False)
     speeds = t.get("calibration_speeds", "vec3", (1.2, 0.4, 1.5))
-    if not all(x > 0 for x in speeds):
-        raise t.error(f"must be three positive speeds, got {list(speeds)}", "calibration_speeds")
+    if not all(1e-3 <= x <= 100.0 for x in speeds):  # the fit needs the drag to be measurable
+        raise t.error(f"must be three speeds between 0.001 and 100 (m/s, m/s, rad/s), got {list(speeds)}",
+                      "calibration_speeds")
     settings = MujocoSettings(
         collisions=t.get("collisions", "bool", False),
         fluid_density=_positive(t, "fluid_density_kg_m3", default=1000.0),
@@ -486,8 +487,9 @@ def _disturbances(top: TomlTable, names: set[str]) -> tuple[DisturbanceSpec, ...
     return tuple(out)
 
 
-def parse_scene(data: dict, file: str) -> Scene:
-    """Validate a parsed TOML document; ``file`` is used in error messages."""
+def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
+    """Validate a parsed TOML document; ``file`` is used in error messages; ``force`` lifts
+    the memory limit of the run's trajectory (MAX_TRAJECTORY_BYTES)."""
     top = TomlTable(file, "", data)
     name = top.get("name", "str")
     description = top.get("description", "str", "")
@@ -553,10 +555,10 @@ def parse_scene(data: dict, file: str) -> Scene:
         file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings,
         network, current,
     )
-    if scene.record_bytes > MAX_TRAJECTORY_BYTES:
+    if scene.record_bytes > MAX_TRAJECTORY_BYTES and not force:
         raise top.error(f"the run would record {scene.record_bytes / 2**30:.3g} GiB, more than the "
-                        f"{MAX_TRAJECTORY_BYTES // 2**30} GiB limit: shorten it or lengthen control_period_s",
-                        "simulation.duration_s")
+                        f"{MAX_TRAJECTORY_BYTES // 2**30} GiB limit: shorten it, lengthen control_period_s, "
+                        "or --force", "simulation.duration_s")
     return scene
 
 
@@ -633,8 +635,9 @@ def read_scene_data(path: str | Path) -> dict:
         raise SceneError(f"{path}: not valid TOML: {exc}") from None
 
 
-def load_scene(path: str | Path, overrides: tuple[str, ...] = ()) -> Scene:
-    """Read and validate a scene file, applying ``--set KEY=VALUE`` overrides first.
+def load_scene(path: str | Path, overrides: tuple[str, ...] = (), *, force: bool = False) -> Scene:
+    """Read and validate a scene file, applying ``--set KEY=VALUE`` overrides first
+    (``force``: see ``parse_scene``).
 
     Raises:
         SceneError: one line naming the file, the key and the problem.
@@ -643,4 +646,4 @@ def load_scene(path: str | Path, overrides: tuple[str, ...] = ()) -> Scene:
     data = read_scene_data(path)
     for assignment in overrides:
         _override(data, assignment, file)
-    return dataclasses.replace(parse_scene(data, file), overrides=tuple(overrides))
+    return dataclasses.replace(parse_scene(data, file, force=force), overrides=tuple(overrides))
