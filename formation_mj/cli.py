@@ -161,7 +161,10 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     with _campaign_lock(out):
         meta_path = out / "campaign.json"
         held = _held_identity(meta_path)
-        if held is not None and held != identity:
+        if held == "":  # damaged or from before identities: each record's own fingerprint still decides
+            print(f"formation-mj: warning: {meta_path} is damaged or names no campaign; it is rewritten and each "
+                  "record is checked on its own", file=sys.stderr)
+        elif held is not None and held != identity:
             if not args.fresh:
                 raise SceneError(f"{out}: holds the records of another campaign ({held[:12]}, this one is "
                                  f"{identity[:12]}: a different campaign, or this one edited); use another --out, "

@@ -333,3 +333,15 @@ def test_sigterm_to_the_campaign_alone_stops_its_workers_at_once(campaign_file, 
              and "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()]
     assert alive == []  # stopped, not left to finish their runs
     assert list((out / "records").glob("run_*.json")) == []  # and no partial record
+
+
+def test_a_damaged_campaign_json_is_rewritten_and_the_records_still_checked(campaign_file, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
+    before = read_records(out)
+    (out / "campaign.json").write_text('{"runs": 6, "trunc')
+    capsys.readouterr()
+    assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
+    assert "campaign.json is damaged" in capsys.readouterr().err
+    assert read_records(out) == before  # every record matched its fingerprint: none ran again
+    assert json.loads((out / "campaign.json").read_text())["identity"] == load_campaign(campaign_file).identity()
