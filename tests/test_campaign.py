@@ -345,3 +345,65 @@ def test_a_damaged_campaign_json_is_rewritten_and_the_records_still_checked(camp
     assert "campaign.json is damaged" in capsys.readouterr().err
     assert read_records(out) == before  # every record matched its fingerprint: none ran again
     assert json.loads((out / "campaign.json").read_text())["identity"] == load_campaign(campaign_file).identity()
+
+
+def test_grid_points_follow_the_product_order_without_expanding_it(tmp_path):
+    import itertools
+
+    path = tmp_path / "grid.toml"
+    path.write_text(f"""
+name = "grid"
+base = "{PAPER_SCENE}"
+plant = "model"
+replicates = 2
+[[grid]]
+name = "a"
+keys = ["controller.k1"]
+values = [1.0, 2.0, 3.0]
+[[grid]]
+name = "b"
+keys = ["controller.k3"]
+values = [0.5, 0.7]
+[[grid]]
+name = "c"
+keys = ["controller.lambda1"]
+values = [1.5, 2.5]
+""")
+    campaign = load_campaign(path)
+    expected = list(itertools.product([1.0, 2.0, 3.0], [0.5, 0.7], [1.5, 2.5]))
+    got = [tuple(campaign.run(i).parameters[k] for k in "abc") for i in range(0, len(campaign), 2)]
+    assert got == expected and len(campaign) == 24
+
+
+@pytest.mark.parametrize("edit, problem", [
+    (lambda t: t.replace('low = -0.2', 'low = -0.2').replace("high = 1.0", "high = inf"), "must be finite"),
+])
+def test_an_infinite_sample_bound_is_a_campaign_error(tmp_path, edit, problem):
+    path = tmp_path / "inf.toml"
+    path.write_text(edit(f"""
+name = "inf"
+base = "{PAPER_SCENE}"
+plant = "model"
+samples = 3
+[[sample]]
+name = "x"
+key = "vessels[1].heading_deg"
+low = -0.2
+high = 1.0
+"""))
+    from formation_mj.config.scene import SceneError
+
+    with pytest.raises(SceneError, match=problem):
+        load_campaign(path)
+
+
+@pytest.mark.parametrize("seed", ["1.5", '"7"', "true", "-3"])
+def test_the_base_scene_seed_must_be_an_integer(tmp_path, seed):
+    from formation_mj.config.scene import SceneError
+
+    base = tmp_path / "base.toml"
+    base.write_text(PAPER_SCENE.read_text().replace("seed = 0", f"seed = {seed}").replace('"../models/', f'"{ROOT}/models/'))
+    path = tmp_path / "c.toml"
+    path.write_text(f'name = "c"\nbase = "{base}"\nplant = "model"\n')
+    with pytest.raises(SceneError, match=r"simulation.seed: must be an integer >= 0"):
+        load_campaign(path)

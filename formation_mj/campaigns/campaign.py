@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import itertools
 import math
 import re
 from pathlib import Path
@@ -108,7 +107,11 @@ class Campaign:
         per_point = self.replicates * (self.samples if self.sampled else 1)
         point, rest = divmod(index, per_point)
         replicate = rest % self.replicates
-        values = list(itertools.product(*(a.values for a in self.grid)))[point] if self.grid else ()
+        values = []  # grid point ``point`` of the product, the last axis fastest (as itertools.product)
+        for axis in reversed(self.grid):
+            point, k = divmod(point, len(axis.values))
+            values.append(axis.values[k])
+        values.reverse()
         parameters: dict[str, Any] = {}
         assignments: dict[str, Any] = {}
         for axis, value in zip(self.grid, values):
@@ -122,8 +125,8 @@ class Campaign:
             assignments[axis.key] = value
         if self.replicates > 1:
             parameters["replicate"] = replicate
-        base_seed = self.base_data.get("simulation", {}).get("seed", 0)
-        assignments["simulation.seed"] = int(base_seed) + self.seed + index
+        base_seed = self.base_data.get("simulation", {}).get("seed", 0)  # an integer: checked by load_campaign
+        assignments["simulation.seed"] = base_seed + self.seed + index
         return RunSpec(index, parameters, assignments)
 
     def scene_data(self, spec: RunSpec) -> dict:
@@ -245,6 +248,8 @@ def load_campaign(path: str | Path, *, force: bool = False) -> Campaign:
         numeric = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in [*lows, *highs])
         if not numeric or lows.shape != highs.shape or not np.all(lows.astype(float) <= highs.astype(float)):
             raise t.error("low and high must be numbers or equal-length arrays with low <= high", "low")
+        if not (np.all(np.isfinite(lows.astype(float))) and np.all(np.isfinite(highs.astype(float)))):
+            raise t.error("low and high must be finite", "high")
         sampled.append(SampledAxis(t.get("name", "str"), t.get("key", "str"), low, high))
         t.finish()
     samples = top.get("samples", "int", 0)
@@ -261,11 +266,15 @@ def load_campaign(path: str | Path, *, force: bool = False) -> Campaign:
         raise top.error("axis names must be unique", "grid")
     if report_x is not None and report_x not in names:
         raise top.error(f"x must name an axis ({', '.join(names)}), got {report_x!r}", "report.x")
+    base_data = read_scene_data(base)
+    base_seed = base_data.get("simulation", {}).get("seed", 0) if isinstance(base_data.get("simulation"), dict) else 0
+    if isinstance(base_seed, bool) or not isinstance(base_seed, int) or base_seed < 0:
+        raise SceneError(f"{base}: simulation.seed: must be an integer >= 0, got {base_seed!r}")
     runs = math.prod(len(a.values) for a in grid) * replicates * (samples if sampled else 1)
     if runs > MAX_RUNS and not force:
         raise top.error(f"{runs} runs (grid points x replicates x samples) is more than {MAX_RUNS}; "
                         "split the campaign, or --force", "grid" if grid else "replicates")
-    campaign = Campaign(file, name, base, read_scene_data(base), plant, fixed, tuple(grid), tuple(sampled),
+    campaign = Campaign(file, name, base, base_data, plant, fixed, tuple(grid), tuple(sampled),
                         samples, replicates, seed, window, report_x, force)
     for index in _validation_indices(campaign):
         try:
