@@ -407,3 +407,31 @@ def test_the_base_scene_seed_must_be_an_integer(tmp_path, seed):
     path.write_text(f'name = "c"\nbase = "{base}"\nplant = "model"\n')
     with pytest.raises(SceneError, match=r"simulation.seed: must be an integer >= 0"):
         load_campaign(path)
+
+
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl to make a certificate")
+def test_a_campaign_runs_on_a_tls_scheduler_with_certificates_from_the_environment(campaign_file, tmp_path):
+    """--scheduler tls://... with Dask's own TLS configuration (README, "Campaigns")."""
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
+                    "-days", "2", "-subj", "/CN=localhost", "-addext", "subjectAltName=IP:127.0.0.1,DNS:localhost"],
+                   check=True, capture_output=True)
+    files = {f"tls_{role}_{kind}": str(path) for role in ("client", "scheduler", "worker")
+             for kind, path in (("cert", cert), ("key", key))}
+    security = Security(tls_ca_file=str(cert), require_encryption=True, **files)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tls://",
+                      security=security, dashboard_address="127.0.0.1:0") as cluster:
+        env = {**os.environ, "DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION": "True",
+               "DASK_DISTRIBUTED__COMM__TLS__CA_FILE": str(cert),
+               "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT": str(cert),
+               "DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY": str(key)}
+        out = tmp_path / "out"
+        done = subprocess.run([sys.executable, "-m", "formation_mj.cli", "campaign", str(campaign_file), "--out",
+                               str(out), "--quiet", "--scheduler", cluster.scheduler_address],
+                              env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+        assert cluster.scheduler_address.startswith("tls://")
+    assert done.returncode == 0, done.stderr[-500:]
+    assert sorted(read_records(out)) == list(range(6))
