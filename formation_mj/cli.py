@@ -84,7 +84,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     result = simulation.run(scene, args.plant, progress=None if args.quiet else _progress)
     if not args.quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
-    summary = _write_run(result, out)
+    try:
+        summary = _write_run(result, out)
+    except OutputError as exc:
+        if not args.fallback_out:
+            raise
+        spare = _output_folder(Path(args.fallback_out))
+        _write_run(result, spare)
+        print(f"formation-mj: error: {_one_line(exc)}; the results were written to {spare} instead", file=sys.stderr)
+        return 4
     print(f"wrote {out}/summary.json, trajectory.npz, paths.png, errors.png")
     print(_report(summary))
     if args.video:
@@ -353,6 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = _scene_command(sub, "run", "run one scene and write summary, trajectory and figures", "runs/SCENE-PLANT")
     run.add_argument("--plant", choices=simulation.PLANTS, default="mujoco", help="which plant to simulate (default: mujoco)")
+    run.add_argument("--fallback-out", help="where to write the results if --out fails after the run (exit code 4)")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--video", action="store_true", help="also write DIR/video.mp4 (headless, EGL)")
     _video_arguments(run)

@@ -435,3 +435,28 @@ def test_a_campaign_runs_on_a_tls_scheduler_with_certificates_from_the_environme
         assert cluster.scheduler_address.startswith("tls://")
     assert done.returncode == 0, done.stderr[-500:]
     assert sorted(read_records(out)) == list(range(6))
+
+
+def test_the_local_dask_cluster_listens_on_loopback_over_tls(monkeypatch):
+    """--scheduler local: loopback and TLS with a certificate of its own (Security.temporary),
+    so another local process, without that certificate, cannot run code on its workers."""
+    import dataclasses
+
+    import dask.distributed
+
+    from formation_mj.campaigns import runner
+
+    seen = {}
+
+    class Probe(dask.distributed.Client):
+        def __init__(self, cluster, *args, **kwargs):
+            seen["address"] = cluster.scheduler_address
+            seen["encrypted"] = cluster.security.require_encryption
+            super().__init__(cluster, *args, **kwargs)
+
+    monkeypatch.setattr(dask.distributed, "Client", Probe)
+    campaign = load_campaign(PAPER_SCENE.with_name("campaigns") / "disturbance_sweep.toml")
+    tiny = dataclasses.replace(campaign, fixed={**campaign.fixed, "simulation.duration_s": 0.5}, plant="model")
+    records = list(runner._dask(tiny, [0], 1, "local"))
+    assert records[0]["status"] == "ok"  # the campaign itself runs over TLS
+    assert seen["address"].startswith("tls://127.0.0.1:") and seen["encrypted"]

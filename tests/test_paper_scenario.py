@@ -172,3 +172,13 @@ def test_a_write_that_fails_mid_way_is_one_line_exit_4_and_leaves_no_temp_file(t
     errors = [line for line in capsys.readouterr().err.splitlines() if line.startswith("formation-mj: error:")]
     assert len(errors) == 1 and "No space left on device" in errors[0] and "summary.json" in errors[0]
     assert [p.name for p in out.iterdir()] == []  # no temporary file left behind
+
+
+def test_results_that_cannot_be_written_go_to_the_fallback_folder(tmp_path, capsys):
+    out, spare = tmp_path / "out", tmp_path / "spare"
+    (out / "summary.json").mkdir(parents=True)  # writing the summary there fails after the run
+    assert main(["run", str(PAPER_SCENE), "--out", str(out), "--fallback-out", str(spare), "--quiet",
+                 "--set", "simulation.duration_s=1.0"]) == 4
+    assert "written to" in capsys.readouterr().err
+    assert json.loads((spare / "summary.json").read_text())["simulated_s"] == 1.0
+    assert (spare / "trajectory.npz").exists()

@@ -172,10 +172,19 @@ def _dask(campaign: Campaign, pending: list[int], workers: int, scheduler: str) 
         from dask.distributed import Client, LocalCluster, as_completed as dask_completed
     except ImportError:
         raise RuntimeError("--scheduler needs Dask: pip install 'formation-mj[dask]'") from None
-    if scheduler == "local":  # on loopback only, and no dashboard on its fixed port 8787
+    if scheduler == "local":
+        # On loopback only, no dashboard on its fixed port 8787, and TLS with a certificate made
+        # for this cluster alone, so that no other local process can connect and run code.
+        from distributed.security import Security
+
+        try:
+            security = Security.temporary()
+        except ImportError:
+            raise RuntimeError("--scheduler local needs the cryptography package for its TLS certificate: "
+                               "pip install 'formation-mj[dask]'") from None
         with _one_thread_per_worker():
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address="127.0.0.1:0",
+                                   protocol="tls://", security=security, dashboard_address="127.0.0.1:0",
                                    scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
         client = Client(cluster)
     else:
