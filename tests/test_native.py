@@ -338,10 +338,13 @@ def test_a_cache_folder_of_another_user_is_refused(private_cache):
 
 
 def test_the_compiler_is_part_of_the_cache_key(private_cache, monkeypatch):
+    """The same compiler named by another path is another key (a $CC change rebuilds)."""
+    default = shutil.which("cc") or shutil.which("gcc")
+    other = os.path.realpath(default)
+    if other == default:
+        pytest.skip("the compiler has no second name here")
     native.load()
-    first = {p.name for p in private_cache.glob("fleet-*.so")}
-    monkeypatch.setenv("CC", shutil.which("gcc") or shutil.which("cc"))
+    monkeypatch.setenv("CC", other)
     native.load.cache_clear()
     native.load()
-    names = {p.name for p in private_cache.glob("fleet-*.so")}
-    assert len(names) == 2 or os.path.realpath(os.environ["CC"]) == os.environ["CC"] and first < names
+    assert len(list(private_cache.glob("fleet-*.so"))) == 2

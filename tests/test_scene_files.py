@@ -269,6 +269,8 @@ OVERRIDE_CASES = [
     ("extreme-step-ratio", ("simulation.physics_step_s=1e-300",), "simulation.physics_step_s",
      "physics steps per control period"),
     ("huge-delay", ("network.delay_steps=100000000000000000000",), "network.delay_steps", "between 0 and 100000"),
+    ("target-filter-below-the-period", ("controller.target_filter_s=0.005",), "controller.target_filter_s",
+     "at least the control period"),
     ("tiny-calibration-speeds", ("mujoco.calibration_speeds=[1e-12, 1e-12, 1e-12]",), "mujoco.calibration_speeds",
      "between 0.001 and 100"),
     ("wrong-type", ('simulation.seed="zero"',), "simulation.seed", "expected an integer, got 'zero' (str)"),

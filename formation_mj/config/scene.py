@@ -555,6 +555,11 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
         file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings,
         network, current,
     )
+    if gains.yaw_law == "backstepping" and gains.target_filter < simulation.control_period:
+        # the filter advances by explicit steps of one control period: stable and within the
+        # target's bound only for h <= T (controller docstring)
+        raise top.table("controller").error(f"must be at least the control period ({simulation.control_period} s), "
+                      f"got {gains.target_filter}", "target_filter_s")
     if scene.record_bytes > MAX_TRAJECTORY_BYTES and not force:
         raise top.error(f"the run would record {scene.record_bytes / 2**30:.3g} GiB, more than the "
                         f"{MAX_TRAJECTORY_BYTES // 2**30} GiB limit: shorten it, lengthen control_period_s, "

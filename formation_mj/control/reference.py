@@ -88,8 +88,6 @@ class Reference:
         velocity_rate: (vx_bar_dot, vy_bar_dot), m/s^2, shape (2,).
         omega_rate: omega_bar_dot, rad/s^2.
         world_velocity: p_bar_dot, m/s, shape (2,).
-        world_acceleration: p_bar_ddot, m/s^2, shape (2,).
-        world_jerk: p_bar_dddot, m/s^3, shape (2,).
         low_speed_active: whether the low-speed treatment changed omega_bar by > 1 %.
     """
 
@@ -100,8 +98,6 @@ class Reference:
     velocity_rate: np.ndarray
     omega_rate: float
     world_velocity: np.ndarray
-    world_acceleration: np.ndarray
-    world_jerk: np.ndarray
     low_speed_active: bool
 
 
@@ -194,7 +190,7 @@ class ReferenceGenerator:
             self.model, self.options, self.heading, velocity, acceleration, jerk
         )
         self._last = (omega, omega_dot)
-        return Reference(error, self.heading, v_bar, omega, v_dot, omega_dot, velocity, acceleration, jerk, active)
+        return Reference(error, self.heading, v_bar, omega, v_dot, omega_dot, velocity, active)
 
     def advance(self, h: float) -> None:
         """Integrate theta_bar over one control period ``h`` (s) after an update."""
