@@ -29,7 +29,7 @@ def test_translating_every_vessel_leaves_every_input_unchanged():
     for shift in [(0.0, 0.0), (1234.5, -987.25)]:
         controller = simulation.network_controller(scene)
         q, v = _state(scene, shift)
-        inputs.append([controller.step(0.0, q, v).tau for _ in range(3)])
+        inputs.append([controller.step(0.0, q, v) for _ in range(3)])
     # relative positions differ only by the round-off of the shift (~1e-13 m)
     np.testing.assert_allclose(inputs[0], inputs[1], rtol=0, atol=1e-9)
 
@@ -144,14 +144,17 @@ def test_backstepping_filter_starts_on_the_target_and_moves_towards_it():
     scene = paper_scene()
     controller = simulation.network_controller(scene)
     q, v = _state(scene)
-    follower = controller.followers["vessel1"]
-    first = controller.step(0.0, q, v).followers["vessel1"]
+    follower = controller.laws["vessel1"].controller
+    controller.step(0.0, q, v)
+    first = controller.laws["vessel1"].last
     alpha0, _ = yaw_target(follower.model, follower.gains, v[1, 0], first.z, first.psi)
     assert first.target == alpha0
-    second = controller.step(0.01, q, v).followers["vessel1"]
+    controller.step(0.01, q, v)
+    second = controller.laws["vessel1"].last
     alpha1, _ = yaw_target(follower.model, follower.gains, v[1, 0], second.z, second.psi)
     assert second.target == pytest.approx(alpha0, abs=1e-15)  # alpha(0) - alpha_f(0) = 0
-    third = controller.step(0.02, q, v).followers["vessel1"]
+    controller.step(0.02, q, v)
+    third = controller.laws["vessel1"].last
     T, h = follower.gains.target_filter, 0.01
     assert third.target == pytest.approx(alpha0 + h * (alpha1 - alpha0) / T, rel=1e-12)
 

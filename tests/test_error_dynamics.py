@@ -131,15 +131,15 @@ def test_lyapunov_derivative_under_the_backstepping_law():
     with simulation.make_plant(scene, "model") as plant:
         for k in range(int(round(2.0 / period))):
             q, v = plant.state()
-            out = controller.step(k * period, q, v)
-            records.append((k * period, q, v, out))
-            plant.advance(out.tau, period)
+            tau = controller.step(k * period, q, v)
+            records.append((k * period, q, v, tau, {name: law.last for name, law in controller.laws.items()}))
+            plant.advance(tau, period)
     checked = 0
     for k in range(0, len(records), 13):
-        t, q, v, out = records[k]
-        theta_bar = {name: o.reference.heading for name, o in out.followers.items()}
-        net = HeldInputNetwork(scene, t, q, v, theta_bar, out.tau)
-        for name, o in out.followers.items():
+        t, q, v, tau, outputs = records[k]
+        theta_bar = {name: o.reference.heading for name, o in outputs.items()}
+        net = HeldInputNetwork(scene, t, q, v, theta_bar, tau)
+        for name, o in outputs.items():
             i = scene.names.index(name)
             model = scene.models[i]
             alpha, b = yaw_target(model, g, v[i, 0], o.z, o.psi)

@@ -132,10 +132,10 @@ def test_broadcast_delay_uses_the_message_of_d_steps_ago():
     with engine:
         for k in range(scene.simulation.control_steps):
             q, v = engine.state()
-            out = controller.step(k * 0.01, q, v)
-            seen.append(out.followers["vessel1"].reference.world_velocity)
+            tau = controller.step(k * 0.01, q, v)
+            seen.append(controller.laws["vessel1"].last.reference.world_velocity)
             sent.append(controller._previous["vessel0"].velocity)
-            engine.advance(out.tau, 0.01)
+            engine.advance(tau, 0.01)
     np.testing.assert_array_equal(np.array(seen)[25:], np.array(sent)[:-25])
 
 

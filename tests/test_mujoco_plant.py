@@ -52,7 +52,7 @@ def test_every_scene_compiles_and_steps_without_warning(path, plant):
         controller = simulation.network_controller(scene)
         for k in range(50):
             q, v = engine.state()
-            engine.advance(controller.step(k * scene.simulation.control_period, q, v).tau, scene.simulation.control_period)
+            engine.advance(controller.step(k * scene.simulation.control_period, q, v), scene.simulation.control_period)
         assert not _no_warnings(engine.data)
 
 
@@ -175,7 +175,7 @@ def test_two_plants_in_one_process_do_not_cross_talk(engine):
                     q, v = plant.state()
                     path.append(q)
                     if k < quiet.simulation.control_steps:
-                        plant.advance(controller.step(k * h, q, v).tau, h)
+                        plant.advance(controller.step(k * h, q, v), h)
         return [np.array(path) for path in poses]
 
     solo = interleaved([quiet])[0], interleaved([disturbed])[0]

@@ -164,19 +164,20 @@ def test_one_network_step_under_every_yaw_law(lib, law, gains, law_parameters, s
         status = lib.fm_probe_network_step(loop.pointer, t, _ptr(q), _ptr(v), _ptr(tau), _ptr(z), _ptr(err),
                                            _ptr(psi), _ptr(low), ctypes.addressof(detail))
         try:
-            out = python.step(t, q, v)
+            out_tau = python.step(t, q, v)
         except ControllerSingularity:
             assert status == NativeStatus.YAW_SINGULAR
             return
         assert status == NativeStatus.OK
-        z_python = np.array([out.followers[name].z for name in scene.topology.order])
+        last = {name: python.laws[name].last for name in scene.topology.order}
+        z_python = np.array([last[name].z for name in scene.topology.order])
         if law == "literal":  # (23) divides by z3: its round-off grows like 1 / z3^2
             assume(np.min(np.abs(z_python[:, 2])) > 1e-3)
-        scale = max(1.0, float(np.max(np.abs(out.tau))))
-        np.testing.assert_allclose(tau, out.tau, rtol=0, atol=1e-11 * scale)
+        scale = max(1.0, float(np.max(np.abs(out_tau))))
+        np.testing.assert_allclose(tau, out_tau, rtol=0, atol=1e-11 * scale)
         np.testing.assert_allclose(z, z_python, rtol=0, atol=1e-11)
-        np.testing.assert_allclose(psi, [out.followers[name].psi for name in scene.topology.order], rtol=0, atol=1e-11)
-        np.testing.assert_allclose(err, [out.followers[name].error for name in scene.topology.order], rtol=0,
+        np.testing.assert_allclose(psi, [last[name].psi for name in scene.topology.order], rtol=0, atol=1e-11)
+        np.testing.assert_allclose(err, [last[name].error for name in scene.topology.order], rtol=0,
                                    atol=1e-11)
         assert math.isfinite(scale)
 

@@ -43,13 +43,19 @@ def test_summary_and_trajectory_have_the_documented_fields(paper_run):
     k = len(traj["time"])
     assert k == 10001 and traj["time"][-1] == pytest.approx(100.0)
     assert traj["poses"].shape == (k, 3, 3) and traj["velocities"].shape == (k, 3, 3)
-    assert traj["inputs"].shape == (k, 3, 2) and traj["z"].shape == (k, 2, 3)
-    assert traj["errors"].shape == (k, 2, 3) and traj["formation_error"].shape == (k, 2)
+    assert traj["inputs"].shape == (k, 3, 2) and traj["extra_z"].shape == (k, 2, 3)
+    assert traj["extra_errors"].shape == (k, 2, 3) and traj["formation_error"].shape == (k, 2)
+    assert traj["slots"].shape == (k, 2, 2)
+    assert summary["controller"]["law"] == "paper" and summary["controller"]["parameters"]["k1"] == 3.0
+    assert summary["loop"] in ("native", "python")
     assert list(traj["names"]) == ["vessel0", "vessel1", "vessel2"]
     # formation error recomputed from the poses with the scene's weights and offsets
     p = traj["poses"][..., :2]
     slot2 = 0.8 * (p[:, 0] + [1, -1]) + 0.2 * (p[:, 1] + [2, 0])
     np.testing.assert_allclose(traj["formation_error"][:, 1], np.linalg.norm(p[:, 2] - slot2, axis=1), atol=1e-12)
+    np.testing.assert_allclose(traj["slots"][:, 1], slot2, atol=1e-12)
+    # the paper's own error (q - q_bar from its reference generator) is the same slot
+    np.testing.assert_allclose(traj["extra_errors"][:, 1, :2], p[:, 2] - slot2, atol=1e-12)
     for png in ("paths.png", "errors.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

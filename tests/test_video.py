@@ -138,8 +138,12 @@ def test_render_of_a_damaged_run_folder_is_one_line(tmp_path, capsys, damage):
         npz.write_bytes(b"")
     elif damage == "truncated":
         npz.write_bytes(data[: len(data) // 2])
-    elif damage == "crc":
-        middle = len(data) // 2
+    elif damage == "crc":  # a byte inside the poses' data (not a header the reader may skip)
+        import zipfile
+
+        with zipfile.ZipFile(npz) as archive:
+            member = archive.getinfo("poses.npy")
+        middle = member.header_offset + 30 + len(member.filename) + len(member.extra) + member.compress_size // 2
         npz.write_bytes(data[:middle] + bytes([data[middle] ^ 0xFF]) + data[middle + 1:])
     else:
         (out / "summary.json").write_text('{"scene_file": 3}')

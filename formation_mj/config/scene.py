@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from formation_mj.config.hull import check_hull
-from formation_mj.control.controller import Gains
+from formation_mj.control.controller import Gains, PaperLaw
+from formation_mj.control.interface import FollowerSetup, LawSpec, resolve_law
 from formation_mj.control.leader import LeaderSchedule, Segment
 from formation_mj.control.network import NetworkFaults
 from formation_mj.control.reference import ReferenceOptions
@@ -147,6 +148,15 @@ class Scene:
     network: NetworkFaults = NetworkFaults()  # sensor noise and radio faults
     current: Current = Current()  # ocean current field
     overrides: tuple[str, ...] = ()  # the --set KEY=VALUE assignments applied on top of the file
+    law: LawSpec = LawSpec("paper", PaperLaw)  # [controller] law and its parameters
+
+    def follower_setups(self) -> dict[str, FollowerSetup]:
+        """What each follower knows before it starts (``FollowerSetup``), by name, in ``Topology.order``."""
+        models = dict(zip(self.names, self.models))
+        limits = dict(zip(self.names, (tuple(float(x) for x in row) for row in self.input_limits)))
+        return {name: FollowerSetup(name, models[name], self.topology.neighbours(name), self.simulation.control_period,
+                                    limits[name], self.reference)  # type: ignore[arg-type]
+                for name in self.topology.order}
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -495,17 +505,26 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
     description = top.get("description", "str", "")
     simulation = _simulation(top)
     c = top.table("controller")
+    law_name = c.get("law", "str", "paper")
     defaults = Gains()
+    paper = law_name == "paper"  # its gains are required; other laws ignore them
     gains = _build(
         c,
         None,
         Gains,
-        *(c.get(k, "float") for k in GAIN_KEYS),
+        *(c.get(k, "float", dataclasses.MISSING if paper else getattr(defaults, k)) for k in GAIN_KEYS),
         c.get("yaw_law", "str", defaults.yaw_law),
         *(c.get(k, "float", getattr(defaults, k)) for k in LAW_KEYS),
         c.get("target_filter_s", "float", defaults.target_filter),
     )
+    law_parameters = c.table("parameters", required=False).data
+    try:
+        factory, origin = resolve_law(law_name, Path(file).resolve().parent)
+    except ParameterError as exc:
+        raise c.error(exc.problem, "law") from None
+    law = LawSpec(law_name, factory, dict(law_parameters), origin)
     c.finish()
+    controller_table = c
     r = top.table("reference")
     reference = _build(
         r,
@@ -553,18 +572,35 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
     scene = Scene(
         file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings,
-        network, current,
+        network, current, law=law,
     )
-    if gains.yaw_law == "backstepping" and gains.target_filter < simulation.control_period:
-        # the filter advances by explicit steps of one control period: stable and within the
-        # target's bound only for h <= T (controller docstring)
-        raise top.table("controller").error(f"must be at least the control period ({simulation.control_period} s), "
-                      f"got {gains.target_filter}", "target_filter_s")
+    _check_law(scene, controller_table)
     if scene.record_bytes > MAX_TRAJECTORY_BYTES and not force:
         raise top.error(f"the run would record {scene.record_bytes / 2**30:.3g} GiB, more than the "
                         f"{MAX_TRAJECTORY_BYTES // 2**30} GiB limit: shorten it, lengthen control_period_s, "
                         "or --force", "simulation.duration_s")
     return scene
+
+
+def _check_law(scene: Scene, table: TomlTable) -> None:
+    """Build the scene's law for every follower once, so bad parameters fail at load."""
+    law = scene.law
+    for name, setup in scene.follower_setups().items():
+        parameters = dict(law.parameters)
+        if law.factory is PaperLaw:
+            parameters["gains"] = scene.gains
+        try:
+            law.factory(setup, **parameters)
+        except ParameterError as exc:
+            if law.factory is PaperLaw:
+                key = {"target_filter": "target_filter_s"}.get(exc.field or "", exc.field)
+                raise table.error(exc.problem, key) from None
+            where = f"parameters.{exc.field}" if exc.field else "parameters"
+            raise table.error(f"{exc.problem} (follower {name})", where) from None
+        except TypeError as exc:  # e.g. an unexpected keyword argument
+            raise table.error(f"{law.name}: {exc}", "parameters") from None
+        except Exception as exc:  # the user's constructor failed: one line, named
+            raise table.error(f"{law.name} could not be built for {name}: {type(exc).__name__}: {exc}", "law") from None
 
 
 _INDEXED = re.compile(r"^([A-Za-z0-9_-]+)\[(\d+)\]$")

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from formation_mj.dynamics.vessel import VesselModel, body_acceleration, body_acceleration_jacobian, rotation
+from formation_mj.dynamics.vessel import VesselModel, nominal_motion
 
 __all__ = ["Broadcast", "lift", "make_broadcast", "weighted_heading"]
 
@@ -40,21 +40,17 @@ class Broadcast:
 
 def make_broadcast(model: VesselModel, heading: float, v: np.ndarray, tau: np.ndarray) -> Broadcast:
     """The message of a vessel with body velocity ``v`` (3,) and held input ``tau`` (2,)."""
-    vx, vy, w = v
-    vdot = body_acceleration(model, v)
-    vdot[0] += tau[0]
-    vdot[2] += tau[1]
-    vddot = body_acceleration_jacobian(model, v) @ vdot  # tau is constant while held
-    a_body = np.array([vdot[0] - w * vy, vdot[1] + w * vx])
-    a_body_dot = np.array(
-        [vddot[0] - vdot[2] * vy - w * vdot[1], vddot[1] + vdot[2] * vx + w * vdot[0]]
-    )
-    r = rotation(heading)
+    vx, vy, w = float(v[0]), float(v[1]), float(v[2])
+    vdot, vddot = nominal_motion(model, v, tau)  # tau is constant while held
+    ax, ay = vdot[0] - w * vy, vdot[1] + w * vx  # body-frame acceleration of the position
+    jx = vddot[0] - vdot[2] * vy - w * vdot[1] - w * ay  # and its jerk, rotated with the body
+    jy = vddot[1] + vdot[2] * vx + w * vdot[0] + w * ax
+    c, s = math.cos(heading), math.sin(heading)
     return Broadcast(
         heading=float(heading),
-        velocity=r @ np.array([vx, vy]),
-        acceleration=r @ a_body,
-        jerk=r @ (a_body_dot + w * np.array([-a_body[1], a_body[0]])),
+        velocity=np.array([c * vx - s * vy, s * vx + c * vy]),
+        acceleration=np.array([c * ax - s * ay, s * ax + c * ay]),
+        jerk=np.array([c * jx - s * jy, s * jx + c * jy]),
     )
 
 

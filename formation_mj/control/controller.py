@@ -51,12 +51,13 @@ import math
 import numpy as np
 
 from formation_mj.control.broadcast import Broadcast, make_broadcast
+from formation_mj.control.interface import FollowerLaw, FollowerSetup, Observation
 from formation_mj.control.reference import Reference, ReferenceGenerator, ReferenceOptions
 from formation_mj.control.topology import Link
 from formation_mj.dynamics.vessel import ParameterError, VesselModel, body_acceleration
 from formation_mj.errors import ControllerSingularity
 
-__all__ = ["Gains", "ControlOutput", "ControllerSingularity", "FollowerController", "error_terms",
+__all__ = ["Gains", "ControlOutput", "ControllerSingularity", "FollowerController", "PaperLaw", "error_terms",
            "yaw_target", "YAW_LAWS"]
 
 YAW_LAWS = ("literal", "bounded", "backstepping")
@@ -255,3 +256,49 @@ def yaw_target(model: VesselModel, gains: Gains, vx: float, z: np.ndarray, psi: 
     bound = gains.target_bound
     x = b * (psi0 + gains.sway_gain * z[1]) / ((b * b + gains.slope_scale * gains.slope_scale) * bound)
     return -bound * math.tanh(x), b
+
+
+class PaperLaw(FollowerLaw):
+    """The paper's controller (every yaw law) as a ``FollowerLaw``: the reference generator
+    of Section II-D and the follower controller above, with gains ``gains``.
+
+    Extras recorded per instant: ``z`` (14), ``errors`` (q_i - q_bar_i, m, m, rad), ``psi``
+    (21), ``low_speed`` (whether the reference's low-speed treatment was active).
+    """
+
+    EXTRAS = {"z": (3,), "errors": (3,), "psi": (), "low_speed": ()}
+    EXTRA_TYPES = {"low_speed": bool}
+
+    def __init__(self, setup: FollowerSetup, gains: Gains = Gains()):
+        super().__init__(setup)
+        if not isinstance(gains, Gains):
+            raise ParameterError(f"must be a Gains, got {type(gains).__name__}", field="gains")
+        if gains.yaw_law == "backstepping" and gains.target_filter < setup.period:
+            raise ParameterError(f"must be at least the control period ({setup.period} s), got {gains.target_filter}",
+                                 field="target_filter")
+        self.gains = gains
+        self.controller = FollowerController(setup.model, setup.links, gains, setup.reference, setup.period)
+        self.last: ControlOutput | None = None
+
+    def step(self, observation: Observation) -> np.ndarray:
+        self.last = self.controller.step(observation.heading, observation.velocity,
+                                         observation.relative_positions, observation.messages)
+        return self.last.tau
+
+    def broadcast(self, observation: Observation, tau: np.ndarray) -> Broadcast:
+        return self.last.broadcast if self.last is not None else super().broadcast(observation, tau)
+
+    def extras(self) -> dict:
+        o = self.last
+        return {"z": o.z, "errors": o.error, "psi": o.psi, "low_speed": o.reference.low_speed_active}
+
+    def parameters(self) -> dict:
+        return paper_parameters(self.gains)
+
+
+def paper_parameters(gains: Gains) -> dict:
+    """The paper law's parameters as a summary lists them: the gains of (14) and (22) and
+    the yaw law with its own parameters."""
+    g = gains
+    return {"lambda1": g.lambda1, "lambda2": g.lambda2, "lambda3": g.lambda3, "k1": g.k1, "k2": g.k2, "k3": g.k3,
+            "yaw_law": g.yaw_law, **g.law_parameters}

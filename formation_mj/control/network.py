@@ -21,18 +21,18 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
+from collections.abc import Mapping
 
 import numpy as np
 
 from formation_mj.control import draws
 from formation_mj.control.broadcast import Broadcast, make_broadcast
-from formation_mj.control.controller import ControlOutput, FollowerController, Gains
+from formation_mj.control.interface import FollowerLaw, Observation
 from formation_mj.control.leader import LeaderAutopilot
-from formation_mj.control.reference import ReferenceOptions
 from formation_mj.control.topology import Topology
 from formation_mj.dynamics.vessel import VesselModel
 
-__all__ = ["NetworkController", "NetworkFaults", "NetworkOutput", "MAX_DELAY_STEPS"]
+__all__ = ["NetworkController", "NetworkFaults", "MAX_DELAY_STEPS"]
 
 MAX_DELAY_STEPS = 100_000  # control periods (1,000 s at 10 ms): every delayed instant is held in memory
 
@@ -64,21 +64,8 @@ class NetworkFaults:
         return self == NetworkFaults(seed=self.seed)
 
 
-@dataclasses.dataclass(frozen=True)
-class NetworkOutput:
-    """Inputs for every vessel and the followers' diagnostics at one instant.
-
-    Attributes:
-        tau: scaled inputs of every vessel in scene order, shape (N, 2).
-        followers: each follower's ControlOutput, in ``Topology.order``.
-    """
-
-    tau: np.ndarray
-    followers: dict[str, ControlOutput]
-
-
 class NetworkController:
-    """Leader autopilot plus one FollowerController per follower."""
+    """Leader autopilot plus one ``FollowerLaw`` per follower (``laws``, by name)."""
 
     def __init__(
         self,
@@ -86,13 +73,16 @@ class NetworkController:
         models: tuple[VesselModel, ...],
         topology: Topology,
         autopilot: LeaderAutopilot,
-        gains: Gains,
-        reference_options: ReferenceOptions,
+        laws: Mapping[str, FollowerLaw],
         period: float,
         faults: NetworkFaults = NetworkFaults(),
     ):
+        missing = set(topology.order) - set(laws)
+        if missing:
+            raise ValueError(f"no law for follower(s) {', '.join(sorted(missing))}")
         self.names = names
         self.faults = faults
+        self.period = period
         self._instant = 0  # control instants stepped so far: the draws' counter
         self._sent: deque[dict[str, Broadcast]] = deque(maxlen=max(1, faults.delay_steps))
         self._held: dict[tuple[str, str], Broadcast] = {}
@@ -100,40 +90,41 @@ class NetworkController:
         self.index = {name: i for i, name in enumerate(names)}
         self.topology = topology
         self.autopilot = autopilot
-        self.followers = {
-            name: FollowerController(self.models[name], topology.neighbours(name), gains, reference_options, period)
-            for name in topology.order
-        }
-        self._neighbour_index = {
-            name: np.array([self.index[link.neighbour] for link in topology.neighbours(name)])
-            for name in topology.order
-        }
+        self.laws = dict(laws)
+        self._perfect = faults.perfect
+        heard = {link.neighbour for link in topology.links}
+        self._plan = [(name, self.index[name], np.array([self.index[link.neighbour] for link in topology.neighbours(name)]),
+                       [link.neighbour for link in topology.neighbours(name)], self.laws[name], name in heard)
+                      for name in topology.order]
         self._previous: dict[str, Broadcast] = {}
         counts = [len(topology.neighbours(name)) for name in topology.order]
         self._first_link = dict(zip(topology.order, np.cumsum([0] + counts[:-1]).tolist()))
 
-    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> NetworkOutput:
-        """Inputs to hold until the next instant, from poses q (N, 3) and body velocities v (N, 3)."""
+    def step(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Inputs of every vessel (N, 2), scene order, to hold until the next instant, from
+        poses q (N, 3) and body velocities v (N, 3)."""
         tau = np.zeros((len(self.names), 2))
-        leader = self.index[self.topology.leader]
+        leader_name = self.topology.leader
+        leader = self.index[leader_name]
         tau[leader] = self.autopilot.step(t, q[leader, 2], v[leader])
-        now = {self.topology.leader: make_broadcast(self.models[self.topology.leader], q[leader, 2], v[leader], tau[leader])}
-        outputs: dict[str, ControlOutput] = {}
-        for name in self.topology.order:
-            i = self.index[name]
-            neighbours = self._neighbour_index[name]
-            messages = [self._message(self.names[j], now, q, v) for j in neighbours]
+        now = {leader_name: make_broadcast(self.models[leader_name], q[leader, 2], v[leader], tau[leader])}
+        perfect = self._perfect
+        for name, i, neighbours, senders, law, heard in self._plan:
+            messages = [now.get(sender) or self._message(sender, q, v) for sender in senders]
             relative = q[neighbours, :2] - q[i, :2]
-            if not self.faults.perfect:
+            if not perfect:
                 relative, messages = self._degrade(name, neighbours, relative, messages)
-            out = self.followers[name].step(q[i, 2], v[i], relative, messages)
-            tau[i] = out.tau
-            now[name] = out.broadcast
-            outputs[name] = out
+            observation = Observation(t, q[i, 2], v[i], relative, messages)
+            out = np.asarray(law.step(observation), dtype=float)
+            if out.shape != (2,):
+                raise ValueError(f"{type(law).__name__}.step returned shape {out.shape} for {name}, expected (2,)")
+            tau[i] = out
+            if heard:  # a broadcast nobody listens to is not computed
+                now[name] = law.broadcast(observation, tau[i])
         self._previous = now
         self._sent.append(now)
         self._instant += 1
-        return NetworkOutput(tau, outputs)
+        return tau
 
     def _degrade(self, name, neighbours, relative, messages):
         """Delay, loss and noise on what follower ``name`` receives this instant.
@@ -161,9 +152,8 @@ class NetworkController:
             received.append(message)
         return relative, received
 
-    def _message(self, name: str, now: dict[str, Broadcast], q: np.ndarray, v: np.ndarray) -> Broadcast:
-        if name in now:
-            return now[name]
+    def _message(self, name: str, q: np.ndarray, v: np.ndarray) -> Broadcast:
+        """A message of a neighbour that has not computed this instant (a link closing a cycle)."""
         if name in self._previous:
             return self._previous[name]
         j = self.index[name]

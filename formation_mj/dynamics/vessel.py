@@ -32,6 +32,7 @@ __all__ = [
     "coefficients",
     "derivative",
     "kinematics",
+    "nominal_motion",
     "rotation",
 ]
 
@@ -197,24 +198,62 @@ def body_acceleration(model: VesselModel | tuple, v: np.ndarray) -> np.ndarray:
     Returns:
         Accelerations (m/s^2, m/s^2, rad/s^2) with the shape of ``v``.
     """
+    if isinstance(model, VesselModel) and len(v) == 3 and np.ndim(v) == 1:  # one vessel: plain floats
+        return np.array(_accel_and_slope(_scalars(model), float(v[0]), float(v[1]), float(v[2]))[0])
     m, d, a = coefficients(model) if isinstance(model, VesselModel) else model
     return _accel(m, d, a, np.asarray(v, dtype=float))
 
 
 def body_acceleration_jacobian(model: VesselModel, v: np.ndarray) -> np.ndarray:
     """d(f_x, f_y, f_omega)/d(vx, vy, omega), shape (3, 3), 1/s and mixed units."""
-    m, d, a = coefficients(model)
+    c = _scalars(model)
     vx, vy, w = (float(x) for x in v)
-    m11, m22, m33 = m
-    slope = d * a * np.abs(np.asarray(v, dtype=float)) ** (a - 1.0)
-    c = (m11 - m22) / m33
-    return np.array(
-        [
-            [-slope[0] / m11, m22 / m11 * w, m22 / m11 * vy],
-            [-m11 / m22 * w, -slope[1] / m22, -m11 / m22 * vx],
-            [c * vy, c * vx, -slope[2] / m33],
-        ]
-    )
+    return np.array(_jacobian(c, vx, vy, w, _accel_and_slope(c, vx, vy, w)[1]))
+
+
+_SCALARS: dict[int, tuple[VesselModel, tuple[float, ...]]] = {}  # by id: hashing a model costs more than the maths
+
+
+def _scalars(model: VesselModel) -> tuple[float, ...]:
+    """(m11, m22, m33, d11, d22, d33, alpha11, alpha22, alpha33) as floats."""
+    entry = _SCALARS.get(id(model))
+    if entry is None or entry[0] is not model:  # the model is kept in the entry, so its id is not reused
+        m, d, a = coefficients(model)
+        if len(_SCALARS) > 4096:
+            _SCALARS.clear()
+        entry = _SCALARS[id(model)] = (model, tuple(float(x) for x in (*m, *d, *a)))
+    return entry[1]
+
+
+def _accel_and_slope(c: tuple[float, ...], vx: float, vy: float, w: float) -> tuple[tuple, tuple]:
+    """One vessel's (f_x, f_y, f_omega) and the damping slopes ``d alpha |v|^(alpha - 1)``
+    of each axis, in plain floats (the ``_accel`` equations for a single vessel)."""
+    m11, m22, m33, d11, d22, d33, a11, a22, a33 = c
+    damp = [d * abs(x) ** a * math.copysign(1.0, x) if x else 0.0 for d, a, x in ((d11, a11, vx), (d22, a22, vy),
+                                                                                      (d33, a33, w))]
+    accel = (m22 / m11 * vy * w - damp[0] / m11, -m11 / m22 * vx * w - damp[1] / m22,
+             (m11 - m22) / m33 * vx * vy - damp[2] / m33)
+    slope = (d11 * a11 * abs(vx) ** (a11 - 1.0), d22 * a22 * abs(vy) ** (a22 - 1.0), d33 * a33 * abs(w) ** (a33 - 1.0))
+    return accel, slope
+
+
+def _jacobian(c: tuple[float, ...], vx: float, vy: float, w: float, slope: tuple) -> tuple:
+    m11, m22, m33 = c[:3]
+    k = (m11 - m22) / m33
+    return ((-slope[0] / m11, m22 / m11 * w, m22 / m11 * vy),
+            (-m11 / m22 * w, -slope[1] / m22, -m11 / m22 * vx),
+            (k * vy, k * vx, -slope[2] / m33))
+
+
+def nominal_motion(model: VesselModel, v: np.ndarray, tau: np.ndarray) -> tuple[tuple, tuple]:
+    """``(v_dot, v_ddot)`` of model (1b) at body velocity ``v`` with ``tau`` held, floats:
+    ``v_dot = f(v) + (tau1, 0, tau2)``, ``v_ddot = (df/dv) v_dot``."""
+    c = _scalars(model)
+    vx, vy, w = float(v[0]), float(v[1]), float(v[2])
+    accel, slope = _accel_and_slope(c, vx, vy, w)
+    vdot = (accel[0] + float(tau[0]), accel[1], accel[2] + float(tau[1]))
+    rows = _jacobian(c, vx, vy, w, slope)
+    return vdot, tuple(r[0] * vdot[0] + r[1] * vdot[1] + r[2] * vdot[2] for r in rows)
 
 
 def rotation(theta: float) -> np.ndarray:

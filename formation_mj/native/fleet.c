@@ -448,6 +448,19 @@ static int network_step(fm_loop* c, double t, const double* q, const double* v, 
   return FM_OK;
 }
 
+// MujocoPlant.state: poses q (n, 3) and body velocities v (n, 3) of the n vessels whose
+// joints start at qpos indices qadr and dof indices dadr (3 per vessel)
+void fm_state(const mjData* d, int n, const int* qadr, const int* dadr, double* q, double* v) {
+  for (int i = 0; i < n; i++) {
+    const int* qa = qadr + 3 * i;
+    const int* da = dadr + 3 * i;
+    for (int a = 0; a < 3; a++) q[3 * i + a] = d->qpos[qa[a]];
+    double cs = cos(q[3 * i + 2]), sn = sin(q[3 * i + 2]);
+    double qd0 = d->qvel[da[0]], qd1 = d->qvel[da[1]];
+    v[3 * i] = cs * qd0 + sn * qd1, v[3 * i + 1] = -sn * qd0 + cs * qd1, v[3 * i + 2] = d->qvel[da[2]];
+  }
+}
+
 // MujocoPlant._problem: a MuJoCo warning, or a non-finite or huge (mju_isBad) state
 static int check_state(const mjModel* m, const mjData* d) {
   for (int w = 0; w < mjNWARNING; w++)
@@ -469,14 +482,7 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
     double t = k * c->period;
     double* q = r->poses + (long)k * n * 3;
     double* v = r->velocities + (long)k * n * 3;
-    for (int i = 0; i < n; i++) {  // MujocoPlant.state
-      const int* qa = c->qadr + 3 * i;
-      const int* da = c->dadr + 3 * i;
-      for (int a = 0; a < 3; a++) q[3 * i + a] = d->qpos[qa[a]];
-      double cs = cos(q[3 * i + 2]), sn = sin(q[3 * i + 2]);
-      double qd0 = d->qvel[da[0]], qd1 = d->qvel[da[1]];
-      v[3 * i] = cs * qd0 + sn * qd1, v[3 * i + 1] = -sn * qd0 + cs * qd1, v[3 * i + 2] = d->qvel[da[2]];
-    }
+    fm_state(d, n, c->qadr, c->dadr, q, v);
     double* tau = r->inputs + (long)k * n * 2;
     memset(tau, 0, sizeof(double) * 2 * n);
     int status = network_step(c, t, q, v, tau, r->z + (long)k * nf * 3, r->errors + (long)k * nf * 3,
@@ -512,6 +518,19 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
     }
   }
   *k_out = k1;
+  return FM_OK;
+}
+
+// MujocoPlant.advance with native forces, for laws whose loop runs in Python: n physics
+// steps from the current state, checked after each (as fm_run). Returns a status;
+// *done counts the steps taken.
+int fm_advance(mjModel* m, mjData* d, int n, int* done, void (*mj_step)(const mjModel*, mjData*)) {
+  for (*done = 0; *done < n;) {
+    mj_step(m, d);
+    ++*done;
+    int status = check_state(m, d);
+    if (status) return status;
+  }
   return FM_OK;
 }
 

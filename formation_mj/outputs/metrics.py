@@ -55,34 +55,38 @@ def summarize(result: RunResult) -> dict:
         followers[name] = {
             "settle_time_s": settle,
             "final_position_error_m": _finite(err[-1]),
-            "final_heading_error_rad": _finite(traj.errors[-1, i, 2]),
+            "final_heading_error_rad": None if traj.errors is None else _finite(traj.errors[-1, i, 2]),
             "peak_abs_tau1": tau1,
             "peak_abs_tau2": tau2,
             "peak_applied_abs_tau1": held1,
             "peak_applied_abs_tau2": held2,
             "peak_surge_force_n": None if held1 is None else held1 * model.inertia.m11,
             "peak_yaw_moment_nm": None if held2 is None else held2 * model.inertia.m33,
-            "low_speed_active_s": float(np.count_nonzero(traj.low_speed[:, i]) * sim.control_period),
+            "low_speed_active_s": (None if traj.low_speed is None
+                                   else float(np.count_nonzero(traj.low_speed[:, i]) * sim.control_period)),
             "saturated_s": float(np.count_nonzero(saturated[:, j]) * sim.control_period),
         }
     settles = [f["settle_time_s"] for f in followers.values()]
+    paper = result.law == "paper"
     simulated = float(traj.time[-1])
     return {
         "scene": scene.name,
         "scene_file": str(Path(scene.path).resolve()),
         "scene_overrides": list(scene.overrides),
         "plant": result.plant,
+        "controller": {"law": result.law, "parameters": result.law_parameters},
         "engine": result.engine,
+        "loop": result.loop,
         "engine_note": result.engine_note or None,
         "integrator": sim.integrator,
         "physics_step_s": sim.physics_step,
         "control_period_s": sim.control_period,
-        "yaw_law": scene.gains.yaw_law,
-        "yaw_law_parameters": scene.gains.law_parameters,
+        "yaw_law": scene.gains.yaw_law if paper else None,
+        "yaw_law_parameters": scene.gains.law_parameters if paper else None,
         "low_speed": scene.reference.low_speed,
         "speed_scale_m_s": scene.reference.speed_scale,
         "max_yaw_rate_rad_s": scene.reference.max_yaw_rate,
-        "theorem_1_gain_condition": scene.gains.satisfies_theorem_1,
+        "theorem_1_gain_condition": scene.gains.satisfies_theorem_1 if paper else None,
         "duration_s": sim.duration,
         "simulated_s": simulated,
         "wall_time_s": result.wall_time,

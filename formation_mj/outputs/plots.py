@@ -80,25 +80,30 @@ def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: i
 
 
 def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
-    """Each follower's configuration errors x - x_bar, y - y_bar, theta - theta_bar over time."""
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6), dpi=150, sharex=True)
+    """Each follower's errors x - x_bar, y - y_bar from its slot (8), and theta - theta_bar
+    where the law has a reference heading (the paper's), over time."""
+    rows = [traj.position_errors[..., 0], traj.position_errors[..., 1]]
+    labels = ["$x_i - \\bar{x}_i$ (m)", "$y_i - \\bar{y}_i$ (m)"]
+    if traj.errors is not None:
+        rows.append(traj.errors[..., 2])
+        labels.append("$\\theta_i - \\bar{\\theta}_i$ (rad)")
+    fig, axes = plt.subplots(len(rows), 1, figsize=(7, 2 * len(rows)), dpi=150, sharex=True)
     colours = vessel_colours(len(traj.names))
-    labels = ["$x_i - \\bar{x}_i$ (m)", "$y_i - \\bar{y}_i$ (m)", "$\\theta_i - \\bar{\\theta}_i$ (rad)"]
     many = len(traj.followers) > MANY_FOLLOWERS  # thinner lines and an envelope
-    for row, ax in enumerate(axes):
+    for values, label, ax in zip(rows, labels, axes):
         for i, name in enumerate(traj.followers):
-            ax.plot(traj.time, traj.errors[:, i, row], color=colours[traj.names.index(name)],
+            ax.plot(traj.time, values[:, i], color=colours[traj.names.index(name)],
                     lw=0.5 if many else 1.2, alpha=0.5 if many else 1.0, label=None if many else name)
         if many:  # the envelope: what a reader of a large fleet's figure needs
-            worst = np.nanmax(np.abs(traj.errors[:, :, row]), axis=1)
+            worst = np.nanmax(np.abs(values), axis=1)
             ax.plot(traj.time, worst, color="k", lw=1.0, label=f"max over {len(traj.followers)} followers")
             ax.plot(traj.time, -worst, color="k", lw=1.0)
         ax.axhline(0.0, color="0.5", lw=0.5)
-        ax.set_ylabel(labels[row])
+        ax.set_ylabel(label)
         ax.grid(True, lw=0.3)
     axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("t (s)")
-    axes[0].set_title(title or "Configuration errors of the followers", fontsize=10)
+    axes[0].set_title(title or "Errors of the followers from their slots", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)

@@ -102,6 +102,8 @@ class MujocoPlant:
             raise PlantError(f"{spec.source}: current.gradient_per_s: mujoco-fluid takes only a spatially "
                              "uniform current (MuJoCo's wind)")
         self._stack: contextlib.ExitStack | None = None
+        self._native_state = None  # fleet.c's fm_state while the native forces are installed
+        self._held_steps: tuple[float, int] = (0.0, 0)  # (duration, physics steps) of the last advance
         q0, v0 = spec.initial_poses, spec.initial_velocities
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
         self.data.qpos[self._qpos] = q0
@@ -117,6 +119,12 @@ class MujocoPlant:
             self._forces = pack_forces(self._qpos, self._dof, self._mass, self.spec.models, self.field,
                                        self.current, self.fluid, self._thrust_dir, self._thrust)
             self._stack.enter_context(native_forces(self.data, self._forces))
+            from formation_mj import native
+
+            self._stack.enter_context(native.timers_off())  # nothing physical reads MuJoCo's timers
+            self._native_state = native.load().fm_state
+            self._indices = (np.ascontiguousarray(self._qpos, np.int32), np.ascontiguousarray(self._dof, np.int32))
+            self._index_pointers = tuple(a.ctypes.data for a in self._indices)
         else:
             self._stack.enter_context(passive_forces(self.data, self._passive))
         return self
@@ -124,6 +132,7 @@ class MujocoPlant:
     def __exit__(self, *exc) -> None:
         self._stack.close()
         self._stack = None
+        self._native_state = None
 
     @property
     def time(self) -> float:
@@ -144,6 +153,10 @@ class MujocoPlant:
             [c * t[:, 0] - s * t[:, 1], s * t[:, 0] + c * t[:, 1], t[:, 2]], axis=1)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._native_state is not None:  # fleet.c's fm_state: the same arithmetic, one call
+            q, v = np.empty((len(self._qpos), 3)), np.empty((len(self._qpos), 3))
+            self._native_state(self.data._address, len(self._qpos), *self._index_pointers, q.ctypes.data, v.ctypes.data)
+            return q, v
         q = self.data.qpos[self._qpos].copy()
         qdot = self.data.qvel[self._dof]
         c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
@@ -153,12 +166,28 @@ class MujocoPlant:
     def advance(self, tau: np.ndarray, duration: float) -> None:
         if self._stack is None:
             raise RuntimeError("use the plant as a context manager: with MujocoPlant(...) as plant")
-        n = whole_steps(duration, self.step)
+        if duration != self._held_steps[0]:
+            self._held_steps = (duration, whole_steps(duration, self.step))
+        n = self._held_steps[1]
         self.data.ctrl[self._yaw] = self._gear[:, 1] * tau[:, 1]
-        self._thrust[:] = np.clip(self._gear[:, 0] * tau[:, 0], -self._surge_limit, self._surge_limit)
+        np.minimum(np.maximum(self._gear[:, 0] * tau[:, 0], -self._surge_limit, out=self._thrust), self._surge_limit,
+                   out=self._thrust)
         if self.fluid and not self.current.zero:  # MuJoCo's wind, held over the control period
             self.model.opt.wind[:2] = self.current(np.zeros((1, 2)), np.zeros((1, 2)), self.time)[0][0]
         self.data.time = self._steps * self.step
+        if self.engine == "native":  # the steps in C, checked as below
+            from formation_mj import native
+
+            if getattr(self, "_advance", None) is None:
+                self._advance = native.load().fm_advance
+                self._mj_step = ctypes.cast(native.mujoco_library().mj_step, ctypes.c_void_p)
+                self._done = ctypes.c_int(0)
+                self._addresses = (self.model._address, self.data._address)
+            status = self._advance(*self._addresses, n, ctypes.byref(self._done), self._mj_step)
+            self._steps += self._done.value
+            if status:
+                raise PlantDiverged(self._problem())
+            return
         for _ in range(n):  # checked after every step: stepping on from a bad state can crash MuJoCo
             mujoco.mj_step(self.model, self.data)
             self._steps += 1

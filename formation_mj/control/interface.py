@@ -1,0 +1,210 @@
+"""The follower-controller interface: what a decentralised follower may know and do.
+
+A *law* is a class deriving from ``FollowerLaw``. The testbed builds one instance per
+follower, ``Law(setup, **parameters)``, from a ``FollowerSetup`` (the follower's name,
+its nominal model, its links with weights and offsets, the control period, its actuator
+limits and the scene's reference options) and the scene's ``[controller.parameters]``.
+At every control instant it calls ``step(observation)`` with an ``Observation`` (time,
+own heading and body velocity, neighbours' relative positions and broadcasts) and holds
+the returned ``(tau1, tau2)`` until the next instant. Nothing in either gives a global
+position: the relative positions are measured by the follower's sensor, the broadcasts
+are what its neighbours chose to send (``FollowerLaw.broadcast``).
+
+The paper's controller (``formation_mj.control.controller.PaperLaw``) is one such law.
+Laws are named in scenes by ``[controller] law``: a built-in name (``LAWS``), an import
+path ``"package.module:Class"``, or a file ``"path/to/file.py:Class"`` relative to the
+scene file. Naming a law in a scene runs its code, as importing it would.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+import hashlib
+import importlib
+import importlib.util
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+
+from formation_mj.control.broadcast import Broadcast, make_broadcast
+from formation_mj.control.reference import ReferenceOptions
+from formation_mj.control.topology import Link
+from formation_mj.dynamics.vessel import VesselModel
+from formation_mj.errors import ParameterError
+
+__all__ = ["FollowerSetup", "Observation", "FollowerLaw", "LawSpec", "LAWS", "resolve_law", "slot_offsets"]
+
+# Built-in laws by name; each is an ordinary FollowerLaw found by its import path.
+LAWS = {
+    "paper": "formation_mj.control.controller:PaperLaw",
+    "cascade": "formation_mj.baselines.cascade:CascadeTracking",
+    "los": "formation_mj.baselines.guidance:LineOfSightGuidance",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class FollowerSetup:
+    """What a follower knows before it starts (fixed for the run).
+
+    Attributes:
+        name: the follower's name.
+        model: its nominal model (1) (what the controller is designed on).
+        links: its incoming links, in the order of ``Observation.relative_positions`` and
+            ``Observation.messages``: weight w_ij and offset d_ij (desired p_i - p_j, world
+            frame, m).
+        period: control period, s (inputs are held for this long).
+        input_limits: bounds on |tau1| (m/s^2) and |tau2| (rad/s^2); inf where none.
+        reference: the scene's ``[reference]`` options, for laws that generate the
+            feasible reference of Section II-D (``formation_mj.ReferenceGenerator``).
+    """
+
+    name: str
+    model: VesselModel
+    links: tuple[Link, ...]
+    period: float
+    input_limits: tuple[float, float] = (float("inf"), float("inf"))
+    reference: ReferenceOptions = ReferenceOptions()
+
+
+class Observation(NamedTuple):
+    """What a follower senses and receives at one control instant.
+
+    Attributes:
+        time: t, s.
+        heading: own theta_i, rad (continuous, not wrapped: a compass with turn count).
+        velocity: own body velocity (vx m/s, vy m/s, omega rad/s), shape (3,).
+        relative_positions: p_j - p_i for each link, world axes, m, shape (n_links, 2).
+        messages: each neighbour's latest broadcast received, in link order.
+    """
+
+    time: float
+    heading: float
+    velocity: np.ndarray
+    relative_positions: np.ndarray
+    messages: tuple[Broadcast, ...] | list[Broadcast]
+
+
+class FollowerLaw(abc.ABC):
+    """A decentralised follower controller: one instance on board each follower.
+
+    Subclasses implement ``step``; they may override ``broadcast`` (what the follower
+    sends) and declare ``EXTRAS`` (per-instant diagnostics recorded in the trajectory).
+    ``__init__`` receives the ``FollowerSetup`` and the scene's ``[controller.parameters]``
+    as keyword arguments; it should raise ``ParameterError(problem, field=name)`` for a bad
+    parameter (scenes report it as ``controller.parameters.<name>``).
+    """
+
+    # name -> shape of one follower's value per instant; ``extras()`` returns them
+    EXTRAS: ClassVar[Mapping[str, tuple[int, ...]]] = {}
+    EXTRA_TYPES: ClassVar[Mapping[str, type]] = {}  # an extra's type where it is not float (e.g. bool)
+
+    def __init__(self, setup: FollowerSetup, **parameters: Any):
+        if parameters:
+            raise ParameterError(f"unknown parameter(s) {', '.join(sorted(parameters))}",
+                                 field=sorted(parameters)[0])
+        self.setup = setup
+
+    @abc.abstractmethod
+    def step(self, observation: Observation) -> tuple[float, float] | np.ndarray:
+        """The scaled inputs (tau1 m/s^2, tau2 rad/s^2) to hold until the next instant."""
+
+    def broadcast(self, observation: Observation, tau: np.ndarray) -> Broadcast:
+        """This follower's message for the instant, after ``step`` returned ``tau``.
+
+        Default: its heading and the world-frame velocity, acceleration and jerk of its
+        nominal model with ``tau`` held (``formation_mj.control.broadcast``).
+        """
+        return make_broadcast(self.setup.model, observation.heading, observation.velocity, tau)
+
+    def extras(self) -> Mapping[str, Any]:
+        """The diagnostics of the last ``step`` named in ``EXTRAS``."""
+        return {}
+
+    def parameters(self) -> dict[str, Any]:
+        """The parameters this instance runs with (for summaries); JSON-serialisable."""
+        return {}
+
+
+@dataclasses.dataclass(frozen=True)
+class LawSpec:
+    """A law chosen for every follower of a scene.
+
+    Attributes:
+        name: as written (``"paper"``, ``"cascade"``, ``"pkg.mod:Class"``, ``"file.py:Class"``).
+        factory: the ``FollowerLaw`` subclass.
+        parameters: keyword arguments for each instance (the paper's law takes its gains
+            from ``[controller]`` instead).
+        origin: where the class was found (module and file), for summaries.
+    """
+
+    name: str
+    factory: type[FollowerLaw]
+    parameters: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    origin: str = ""
+
+
+def resolve_law(name: str, base: Path | None = None) -> tuple[type[FollowerLaw], str]:
+    """The class a law name denotes and where it came from.
+
+    Args:
+        name: a key of LAWS, ``"package.module:Class"`` or ``"path.py:Class"`` (a path
+            relative to ``base``, the scene file's folder).
+
+    Raises:
+        ParameterError: the name is malformed, cannot be imported, or is not a FollowerLaw.
+    """
+    if not isinstance(name, str) or not name:
+        raise ParameterError(f"must be a law name or 'module:Class', got {name!r}", field="law")
+    target = LAWS.get(name, name)
+    module_name, sep, attribute = target.rpartition(":")
+    if not sep or not module_name or not attribute.isidentifier():
+        raise ParameterError(f"must be one of {', '.join(map(repr, LAWS))} or 'module:Class' or 'file.py:Class', "
+                             f"got {name!r}", field="law")
+    try:
+        if module_name.endswith(".py"):
+            module = _load_file(Path(module_name) if base is None else base / module_name)
+        else:
+            module = importlib.import_module(module_name)
+    except ParameterError:
+        raise
+    except Exception as exc:  # any failure of the user's module: one line, named
+        raise ParameterError(f"cannot import {module_name!r}: {type(exc).__name__}: {exc}", field="law") from None
+    factory = getattr(module, attribute, None)
+    if not (isinstance(factory, type) and issubclass(factory, FollowerLaw)):
+        raise ParameterError(f"{target!r} is not a FollowerLaw subclass", field="law")
+    if getattr(factory, "__abstractmethods__", None):
+        raise ParameterError(f"{target!r} does not implement {', '.join(sorted(factory.__abstractmethods__))}",
+                             field="law")
+    return factory, f"{module.__name__}:{attribute} ({getattr(module, '__file__', None) or 'built in'})"
+
+
+def _load_file(path: Path):
+    """Import a Python file as a module named after its resolved path (so each file is
+    loaded once per process, and two files of one name do not collide)."""
+    path = path.resolve()
+    if not path.is_file():
+        raise ParameterError(f"no such file {str(path)!r}", field="law")
+    name = "formation_mj_law_" + hashlib.sha256(str(path).encode()).hexdigest()[:16]
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise ParameterError(f"cannot import {str(path)!r}", field="law")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+def slot_offsets(links: tuple[Link, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """``(weights (n,), offsets (n, 2))`` of a follower's links: its slot is
+    ``p_bar_i = p_i + sum_j w_ij (p_j - p_i + d_ij)`` (8), from relative positions alone."""
+    return np.array([link.weight for link in links]), np.array([link.offset for link in links], dtype=float)
