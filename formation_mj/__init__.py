@@ -6,11 +6,14 @@ if "MUJOCO_GL" not in _os.environ:  # headless by default; a user's own MUJOCO_G
     _os.environ["MUJOCO_GL"] = "egl"
     _os.environ["_FORMATION_MJ_GL_DEFAULTED"] = "1"
 
+from formation_mj.config.catalog import scene_names, scene_path
 from formation_mj.config.scene import Scene, load_scene
-from formation_mj.control.controller import FollowerController, Gains
-from formation_mj.control.reference import ReferenceOptions
+from formation_mj.control.broadcast import Broadcast, make_broadcast
+from formation_mj.control.controller import FollowerController, Gains, PaperLaw
+from formation_mj.control.interface import LAWS, FollowerLaw, FollowerSetup, LawSpec, Observation, resolve_law
+from formation_mj.control.reference import Reference, ReferenceGenerator, ReferenceOptions
 from formation_mj.control.topology import Link, Topology
-from formation_mj.dynamics.vessel import Inertia, LinearDamping, PowerDamping, VesselModel
+from formation_mj.dynamics.vessel import Inertia, LinearDamping, PowerDamping, VesselModel, body_acceleration
 from formation_mj.errors import (
     ControllerSingularity,
     FormationError,
@@ -20,19 +23,30 @@ from formation_mj.errors import (
     SceneError,
     TopologyError,
 )
-from formation_mj.simulation import RunResult, Trajectory, run
+from formation_mj.library import run
+from formation_mj.outputs.run_folder import write_run
+from formation_mj.simulation import RunResult, Trajectory
 
 __all__ = [
+    "LAWS",
+    "Broadcast",
     "ControllerSingularity",
     "FollowerController",
+    "FollowerLaw",
+    "FollowerSetup",
     "FormationError",
     "Gains",
     "Inertia",
+    "LawSpec",
     "LinearDamping",
     "Link",
+    "Observation",
+    "PaperLaw",
     "ParameterError",
     "PlantError",
     "PowerDamping",
+    "Reference",
+    "ReferenceGenerator",
     "ReferenceOptions",
     "ReferenceSingularity",
     "RunResult",
@@ -42,7 +56,13 @@ __all__ = [
     "TopologyError",
     "Trajectory",
     "VesselModel",
+    "body_acceleration",
     "load_scene",
+    "make_broadcast",
+    "resolve_law",
     "run",
+    "scene_names",
+    "scene_path",
+    "write_run",
 ]
 __version__ = "0.1.0"

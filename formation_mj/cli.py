@@ -14,6 +14,7 @@ from formation_mj.config.scene import SceneError, load_scene
 from formation_mj.control.controller import YAW_LAWS
 from formation_mj.errors import OutputError, PlantError
 from formation_mj.outputs import metrics, output, plots
+from formation_mj.outputs.run_folder import write_run
 
 __all__ = ["main"]
 
@@ -44,17 +45,12 @@ def _output_folder(path: Path) -> Path:
 
 def _write_run(result: simulation.RunResult, out: Path) -> dict:
     """summary.json, trajectory.npz, paths.png and errors.png of one run."""
-    scene, plant = result.scene, result.plant
-    summary = metrics.summarize(result)
-    output.write_json(out / "summary.json", summary)
-    output.write_npz(out / "trajectory.npz", result.trajectory.arrays())
-    try:
-        plots.plot_paths(result.trajectory, scene.topology, out / "paths.png", title=f"{scene.name}: paths ({plant} plant)")
-        plots.plot_errors(result.trajectory, out / "errors.png",
-                          title=f"{scene.name}: configuration errors ({plant} plant)")
-    except OSError as exc:
-        raise OutputError(f"{out}: cannot write the figures: {exc.strerror or exc}") from None
-    return summary
+    return write_run(result, out)
+
+
+def _law(summary: dict) -> str:
+    law = summary.get("controller", {}).get("law", "paper")
+    return f"paper {summary['yaw_law']}" if law == "paper" and summary.get("yaw_law") else law
 
 
 def _report(summary: dict) -> str:
@@ -71,7 +67,8 @@ def _report(summary: dict) -> str:
     return (
         f"{summary['plant']}: formation settle time {_num(summary['formation_settle_time_s'], '.2f', ' s', 'never')}; "
         + per_follower
-        + f"; real-time factor {_num(summary['real_time_factor'], '.1f')} ({summary.get('engine', 'python')} engine)"
+        + f"; real-time factor {_num(summary['real_time_factor'], '.1f')} ({_law(summary)} law, "
+        f"{summary.get('loop', 'python')} loop, {summary.get('engine', 'python')} forces)"
     )
 
 

@@ -10,13 +10,14 @@ LAYERS = [  # lowest first; a module may import its own layer and those below
     {"errors"},
     {"dynamics"},
     {"control"},
+    {"baselines"},
     {"native"},
     {"config"},
     {"plants"},
     {"simulation"},
     {"outputs"},
     {"campaigns"},
-    {"validation", "cli", "__main__", "__init__"},
+    {"validation", "library", "cli", "__main__", "__init__"},
 ]
 
 

@@ -130,7 +130,7 @@ class FrameRenderer:
         self._rgba = np.array([vessel_rgba(i) for i in range(len(names))], dtype=np.float32)
         self._font = _font(max(12, options.height // 24))
         self._masks: dict[str, np.ndarray] = {}
-        self._slots = trajectory.poses[:, self._followers, :2] - trajectory.errors[..., :2]  # p_bar_i, (K, F, 2)
+        self._slots = trajectory.slots  # p_bar_i, (K, F, 2)
         xy = np.concatenate([trajectory.poses[..., :2].reshape(-1, 2), self._slots.reshape(-1, 2)])
         self._overview = (0.5 * (xy.min(axis=0) + xy.max(axis=0)), xy.max(axis=0) - xy.min(axis=0))
         self._trail_keys = [_trail_vertices(trajectory.poses[:, i]) for i in range(len(names))]

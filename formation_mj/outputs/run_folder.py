@@ -1,0 +1,44 @@
+"""A run's folder: summary.json, trajectory.npz, the figures and, optionally, a video."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from formation_mj.errors import OutputError
+from formation_mj.outputs import metrics, output, plots
+from formation_mj.simulation import RunResult
+
+__all__ = ["write_run", "FILES"]
+
+FILES = ("summary.json", "trajectory.npz", "paths.png", "errors.png")
+
+
+def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_options=None) -> dict:
+    """Write a run's files into ``out`` (created) and return its summary.
+
+    Args:
+        result: what ``formation_mj.run`` returned (any law).
+        out: the folder.
+        video: also render ``video.mp4`` (headless; ``video_options``: a
+            ``formation_mj.outputs.video.VideoOptions``, default options if None).
+
+    Raises:
+        OutputError: the folder or a file cannot be written (one line).
+    """
+    out = output.writable_folder(Path(out))
+    scene, plant = result.scene, result.plant
+    summary = metrics.summarize(result)
+    output.write_json(out / "summary.json", summary)
+    output.write_npz(out / "trajectory.npz", result.trajectory.arrays())
+    law = "" if result.law == "paper" else f", law {result.law}"
+    try:
+        plots.plot_paths(result.trajectory, scene.topology, out / "paths.png",
+                         title=f"{scene.name}: paths ({plant} plant{law})")
+        plots.plot_errors(result.trajectory, out / "errors.png", title=f"{scene.name}: errors ({plant} plant{law})")
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot write the figures: {exc.strerror or exc}") from None
+    if video:
+        from formation_mj.outputs.video import VideoOptions, render_video
+
+        render_video(scene, result.trajectory, out / "video.mp4", video_options or VideoOptions())
+    return summary

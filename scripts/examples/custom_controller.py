@@ -1,0 +1,52 @@
+"""Your own follower law in the testbed: a PD law on the slot error, on the paper's scene.
+
+Run from anywhere after ``pip install``: ``python custom_controller.py [--out DIR] [--video]``.
+It uses only public names of ``formation_mj`` and writes summary.json, trajectory.npz and
+the figures (and a video with --video) like ``formation-mj run``.
+"""
+
+import argparse
+import math
+
+import numpy as np
+
+import formation_mj as fm
+
+
+class SlotPD(fm.FollowerLaw):
+    """Steer towards the slot: desired velocity = slot velocity + kp * (slot - position)."""
+
+    def __init__(self, setup: fm.FollowerSetup, kp: float = 0.5, speed_gain: float = 2.0, heading_gain: float = 2.0):
+        super().__init__(setup)
+        if min(kp, speed_gain, heading_gain) <= 0:
+            raise fm.ParameterError("gains must be positive", field="kp")
+        self.kp, self.speed_gain, self.heading_gain = kp, speed_gain, heading_gain
+        self.weights = np.array([link.weight for link in setup.links])
+        self.offsets = np.array([link.offset for link in setup.links])
+
+    def step(self, obs: fm.Observation) -> tuple[float, float]:
+        to_slot = self.weights @ (obs.relative_positions + self.offsets)  # p_bar - p (world), m
+        slot_velocity = self.weights @ np.array([m.velocity for m in obs.messages])  # m/s
+        wanted = slot_velocity + self.kp * to_slot
+        heading = math.atan2(wanted[1], wanted[0])
+        error = math.remainder(obs.heading - heading, 2 * math.pi)
+        speed = math.hypot(*wanted) * max(math.cos(error), 0.0)
+        f = fm.body_acceleration(self.setup.model, obs.velocity)  # the nominal model's f_x, f_y, f_w
+        k = self.heading_gain
+        tau1 = self.speed_gain * (speed - obs.velocity[0]) - f[0]
+        tau2 = -k * k * error - 2 * k * obs.velocity[2] - f[2]
+        return tau1, tau2
+
+    def parameters(self) -> dict:
+        return {"kp": self.kp, "speed_gain": self.speed_gain, "heading_gain": self.heading_gain}
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/custom_controller")
+    parser.add_argument("--video", action="store_true")
+    args = parser.parse_args()
+    result = fm.run("paper_triangle", "mujoco", controller=SlotPD, parameters={"kp": 0.5})
+    summary = fm.write_run(result, args.out, video=args.video)
+    print(f"{summary['controller']['law']}: formation settles at {summary['formation_settle_time_s']} s, "
+          f"{summary['real_time_factor']:.0f}x real time; outputs in {args.out}")
