@@ -64,6 +64,37 @@ def test_same_results_with_one_and_two_workers_and_dask(campaign_file, tmp_path)
         assert (outs["one"] / name).read_bytes()[:4] == b"\x89PNG"
 
 
+def test_every_grid_point_gets_the_same_samples_and_seeds(tmp_path):
+    """Common random numbers: a grid over laws (or anything) compares them on the same
+    starts and the same disturbance draws."""
+    path = tmp_path / "laws.toml"
+    path.write_text(f"""
+name = "laws"
+base = "{PAPER_SCENE}"
+plant = "model"
+samples = 3
+replicates = 2
+[[grid]]
+name = "law"
+keys = ["controller.law"]
+values = ["paper", "cascade", "los"]
+[[sample]]
+name = "x1"
+key = "vessels[1].position_m"
+low = [-3.0, -3.0]
+high = [3.0, 3.0]
+""")
+    campaign = load_campaign(path)
+    assert len(campaign) == 3 * 3 * 2
+    per_point = [[campaign.run(point * 6 + r) for r in range(6)] for point in range(3)]
+    for r in range(6):
+        runs = [per_point[point][r] for point in range(3)]
+        assert [run.parameters["law"] for run in runs] == ["paper", "cascade", "los"]
+        assert len({str(run.assignments["vessels[1].position_m"]) for run in runs}) == 1
+        assert len({run.assignments["simulation.seed"] for run in runs}) == 1
+    assert len({str(per_point[0][r].assignments["vessels[1].position_m"]) for r in range(6)}) == 6
+
+
 def test_a_run_matches_the_same_scene_run_alone(campaign_file, tmp_path):
     campaign = load_campaign(campaign_file)
     records = run_campaign(campaign, tmp_path / "out", progress=None)
@@ -101,7 +132,8 @@ def test_a_run_that_raises_is_recorded_and_the_rest_complete(campaign_file, tmp_
     original = simulation.run
 
     def flaky(scene, plant="mujoco", **kwargs):
-        if scene.simulation.seed == 3 + 2:  # run index 2
+        # run index 2: grid point 1 (delta = 0.1), replicate 0 (seed 3 + 0)
+        if scene.simulation.seed == 3 and scene.disturbances[0].bound == 0.1:
             raise RuntimeError("injected failure")
         return original(scene, plant, **kwargs)
 

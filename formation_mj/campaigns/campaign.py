@@ -5,7 +5,7 @@ A campaign is TOML (keys documented in README, "Campaigns"):
     name = "disturbance_sweep"
     base = "../paper_triangle.toml"     # relative to this file
     plant = "mujoco"
-    replicates = 2                      # every grid point this many times, seeds seed + r
+    replicates = 2                      # every grid point this many times
     seed = 0
     ultimate_bound_window = 0.25        # last fraction of each run for the ultimate bound
 
@@ -24,8 +24,10 @@ A campaign is TOML (keys documented in README, "Campaigns"):
     high = [4.0, 4.0]
 
 Run ``i`` is fully determined by the file and ``i``: its grid point, replicate and
-samples (drawn from ``numpy.random.default_rng([seed, i])``) become scene assignments,
-recorded with its result.
+samples become scene assignments, recorded with its result. Samples are drawn from
+``numpy.random.default_rng([seed, r])`` and the run's ``simulation.seed`` is
+``base seed + seed + r``, where ``r`` is the run's place within its grid point: every
+grid point sees the same starts and disturbances.
 """
 
 from __future__ import annotations
@@ -117,7 +119,10 @@ class Campaign:
         for axis, value in zip(self.grid, values):
             parameters[axis.name] = value
             assignments.update({key: value for key in axis.keys})
-        rng = np.random.default_rng([self.seed, index])
+        # Keyed by the run's place within its grid point, so every grid point gets the same
+        # samples and seeds (common random numbers: laws or gains compared on the same starts
+        # and disturbances).
+        rng = np.random.default_rng([self.seed, rest])
         for axis in self.sampled:
             value = rng.uniform(axis.low, axis.high)
             value = value.tolist() if isinstance(value, np.ndarray) else float(value)
@@ -126,7 +131,7 @@ class Campaign:
         if self.replicates > 1:
             parameters["replicate"] = replicate
         base_seed = self.base_data.get("simulation", {}).get("seed", 0)  # an integer: checked by load_campaign
-        assignments["simulation.seed"] = base_seed + self.seed + index
+        assignments["simulation.seed"] = base_seed + self.seed + rest
         return RunSpec(index, parameters, assignments)
 
     def scene_data(self, spec: RunSpec) -> dict:
@@ -152,7 +157,10 @@ class Campaign:
         data = self.scene_data(self.run(index))
         hulls = {name: _file_digest(self.base.parent / str(table.get("mjcf", "")))
                  for name, table in sorted(data.get("vessel_types", {}).items()) if isinstance(table, dict)}
-        content = {"scene": data, "hulls": hulls, "plant": self.plant, "versions": _versions()}
+        law = data.get("controller", {}).get("law") if isinstance(data.get("controller"), dict) else None
+        module = str(law).rpartition(":")[0] if isinstance(law, str) else ""
+        law_file = _file_digest(self.base.parent / module) if module.endswith(".py") else None  # a file's law: its code
+        content = {"scene": data, "hulls": hulls, "law_file": law_file, "plant": self.plant, "versions": _versions()}
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
 
     def identity(self) -> str:

@@ -1,0 +1,88 @@
+"""A practitioner's guidance law: line-of-sight to a virtual target with surge and heading
+autopilots (scene name ``"los"``).
+
+Guidance as in Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control*
+(Wiley, 2011), ch. 10, and Breivik and Fossen, "Guidance laws for planar motion control",
+CDC 2008: the follower chases its slot p_bar (8), a target moving with the slot velocity
+v_t = sum_j w_ij p_dot_j (from the broadcasts). With e = p_bar - p and the target's course
+unit vector t (|v_t| > speed_floor), the aim point is ``a = p_bar + Delta t`` (lookahead
+Delta, m) and
+
+    psi_d = atan2(a - p),   u_d = max(0, |v_t| + k_s e.t) * max(cos(theta - psi_d), 0),
+
+so the follower speeds up while its slot is ahead and slows while it has overshot; with
+a target at rest it aims at the slot itself with ``u_d = k_s |e|``. Autopilots on the
+nominal model (feedback linearising, as the leader's):
+
+    tau1 = k_u (u_d - vx) - f_x(v),
+    tau2 = r_t - f_omega(v) - k_psi wrap(theta - psi_d) - k_r (omega - r_t),
+
+with the target's course rate r_t = (v_t x a_t) / |v_t|^2 from the broadcast
+accelerations as feedforward. No model of the sway, no reference generator: what a
+practitioner would tune on a real hull.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from formation_mj.control.interface import FollowerLaw, FollowerSetup, Observation, slot_offsets
+from formation_mj.dynamics.vessel import ParameterError, body_acceleration
+
+__all__ = ["LineOfSightGuidance"]
+
+
+class LineOfSightGuidance(FollowerLaw):
+    """Line-of-sight guidance to the slot with surge and heading autopilots.
+
+    Parameters (scene ``[controller.parameters]``), all positive:
+        lookahead_m: Delta, m.  k_s: along-track speed gain, 1/s.  k_u: surge gain, 1/s.
+        k_psi: heading stiffness, 1/s^2.  k_r: yaw-rate damping, 1/s.
+        speed_floor_m_s: below this target speed the target is treated as at rest, m/s.
+    Extras: ``guidance`` (along-track e.t m, cross-track m, desired heading psi_d rad).
+    """
+
+    EXTRAS = {"guidance": (3,)}
+
+    def __init__(self, setup: FollowerSetup, lookahead_m: float = 1.0, k_s: float = 0.5, k_u: float = 2.0,
+                 k_psi: float = 4.0, k_r: float = 4.0, speed_floor_m_s: float = 0.02):
+        super().__init__(setup)
+        self.gains = {"lookahead_m": lookahead_m, "k_s": k_s, "k_u": k_u, "k_psi": k_psi, "k_r": k_r,
+                      "speed_floor_m_s": speed_floor_m_s}
+        for name, value in self.gains.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+                raise ParameterError(f"must be a positive finite number, got {value!r}", field=name)
+        self.weights, self.offsets = slot_offsets(setup.links)
+        self._guidance = np.zeros(3)
+
+    def step(self, obs: Observation) -> tuple[float, float]:
+        g = self.gains
+        e = self.weights @ (obs.relative_positions + self.offsets)  # p_bar - p, world, m
+        v_t = self.weights @ np.array([m.velocity for m in obs.messages])
+        a_t = self.weights @ np.array([m.acceleration for m in obs.messages])
+        speed = math.hypot(v_t[0], v_t[1])
+        if speed > g["speed_floor_m_s"]:
+            t = v_t / speed
+            aim = e + g["lookahead_m"] * t
+            along, cross = float(e @ t), float(t[0] * e[1] - t[1] * e[0])
+            target_speed = max(0.0, speed + g["k_s"] * along)
+            r_t = float(v_t[0] * a_t[1] - v_t[1] * a_t[0]) / (speed * speed)
+        else:  # a target at rest: aim at the slot itself
+            aim, along, cross = e, float(math.hypot(e[0], e[1])), 0.0
+            target_speed, r_t = g["k_s"] * along, 0.0
+        psi_d = math.atan2(aim[1], aim[0])
+        heading_error = math.remainder(obs.heading - psi_d, 2 * math.pi)
+        u_d = target_speed * max(math.cos(heading_error), 0.0)
+        f = body_acceleration(self.setup.model, obs.velocity)
+        tau1 = g["k_u"] * (u_d - obs.velocity[0]) - f[0]
+        tau2 = r_t - f[2] - g["k_psi"] * heading_error - g["k_r"] * (obs.velocity[2] - r_t)
+        self._guidance = np.array([along, cross, psi_d])
+        return tau1, tau2
+
+    def extras(self) -> dict:
+        return {"guidance": self._guidance}
+
+    def parameters(self) -> dict:
+        return dict(self.gains)
