@@ -11,6 +11,9 @@
 3. The model plant's and the Python engine's real-time factors on the same scene.
 4. Scaling: generated wedge fleets over a star (formation-mj generate) of N = 3 ... 1000
    vessels: closed-loop time per step per vessel, and rollout's for the same model.
+4b. Python follower laws (the PD example of scripts/examples, the two baselines, and the
+   paper's law itself run by the Python loop) on the paper scene, mujoco plant, native
+   forces, beside the native loop.
 5. Campaign throughput with 1 and 2 workers (random initial conditions).
 6. Rendering frames per second (scripts/bench_render.py).
 
@@ -111,6 +114,34 @@ def paper_figures(quick: bool) -> dict:
         "native_over_python_engine": (short / python_wall) and (sim.duration / wall) / (short / python_wall),
         "timed_duration_s_model_and_python": short,
     }
+
+
+def python_law_figures(quick: bool) -> dict:
+    """Real-time factors of Python laws on the paper scene (mujoco plant, native forces)."""
+    import importlib.util
+
+    from formation_mj import simulation
+    from formation_mj.config.scene import load_scene
+    from formation_mj.control.controller import PaperLaw
+
+    spec = importlib.util.spec_from_file_location("custom_controller", ROOT / "scripts" / "examples" / "custom_controller.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+
+    class PaperInPython(PaperLaw):
+        """The paper's law under another class: the loop runs it in Python."""
+
+    scene = load_scene(SCENE, ("simulation.duration_s=20",) if quick else ())
+    laws = {"example SlotPD": example.SlotPD, "cascade": "cascade", "los": "los", "paper law in Python": PaperInPython}
+    rows = {}
+    for label, law in laws.items():
+        results = [simulation.run(scene, "mujoco", controller=law) for _ in range(3)]
+        rows[label] = {"real_time_factor": scene.simulation.duration / min(r.wall_time for r in results),
+                       "loop": results[-1].loop, "engine": results[-1].engine}
+    native = [simulation.run(scene, "mujoco") for _ in range(3)]
+    rows["paper law, native loop"] = {"real_time_factor": scene.simulation.duration / min(r.wall_time for r in native),
+                                      "loop": native[-1].loop, "engine": native[-1].engine}
+    return rows
 
 
 def accuracy_figures() -> dict:
@@ -215,6 +246,12 @@ def main() -> None:
           f"{p['closed_loop_over_rollout']:.2f} ({p['closed_loop_over_rollout_no_clock']:.2f}) (target <= 3)")
     print(f"  model plant {p['model_plant_real_time_factor']:.1f}x real time; Python engine "
           f"{p['python_engine_real_time_factor']:.1f}x (native is {p['native_over_python_engine']:.0f}x faster)")
+    laws = figures["python_laws"] = python_law_figures(args.quick)
+    native_rtf = laws["paper law, native loop"]["real_time_factor"]
+    for label, row in laws.items():
+        print(f"  {label}: {row['real_time_factor']:.0f}x real time ({row['loop']} loop, {row['engine']} forces)"
+              + (f" (target >= 100; native loop {native_rtf / row['real_time_factor']:.1f}x faster)"
+                 if label == "example SlotPD" else ""))
     a = figures["accuracy"] = accuracy_figures()
     print(f"default step against {a['finer_step_s']} s: settle time differs by {a['settle_time_difference_s']:.3f} s "
           f"(target <= 0.1), final errors by {a['final_error_difference_m']:.2e} m (target <= 1e-3)")

@@ -38,7 +38,14 @@ from formation_mj.control.interface import FollowerLaw, FollowerSetup, Observati
 from formation_mj.control.reference import ReferenceGenerator
 from formation_mj.dynamics.vessel import ParameterError, body_acceleration
 
-__all__ = ["CascadeTracking"]
+__all__ = ["CascadeTracking", "error_rates"]
+
+
+def error_rates(u: float, v: float, w: float, u_d: float, v_d: float, psi_e: float, x_e: float,
+                y_e: float) -> tuple[float, float]:
+    """(x_e', y_e'), m/s: the body-frame position error's rates (module docstring)."""
+    cp, sp = math.cos(psi_e), math.sin(psi_e)
+    return u - (u_d * cp + v_d * sp) + w * y_e, v - (v_d * cp - u_d * sp) - w * x_e
 
 
 class CascadeTracking(FollowerLaw):
@@ -76,9 +83,7 @@ class CascadeTracking(FollowerLaw):
         ex, ey = ref.position_error
         x_e, y_e = c * ex + s * ey, -s * ex + c * ey
         psi_e = math.remainder(obs.heading - ref.heading, 2 * math.pi)
-        cp, sp = math.cos(psi_e), math.sin(psi_e)
-        dx_e = u - (u_d * cp + v_d * sp) + w * y_e
-        dy_e = v - (v_d * cp - u_d * sp) - w * x_e
+        dx_e, dy_e = error_rates(u, v, w, u_d, v_d, psi_e, x_e, y_e)
         f = body_acceleration(self.setup.model, obs.velocity)
         alpha = u_d - g["k_x"] * x_e + g["k_y"] * r_d * y_e
         dalpha = du_d - g["k_x"] * dx_e + g["k_y"] * (dr_d * y_e + r_d * dy_e)

@@ -31,7 +31,13 @@ import numpy as np
 from formation_mj.control.interface import FollowerLaw, FollowerSetup, Observation, slot_offsets
 from formation_mj.dynamics.vessel import ParameterError, body_acceleration
 
-__all__ = ["LineOfSightGuidance"]
+__all__ = ["LineOfSightGuidance", "course_rate"]
+
+
+def course_rate(velocity: np.ndarray, acceleration: np.ndarray) -> float:
+    """d/dt atan2(v_y, v_x) = (v x a) / |v|^2, rad/s, of a point with world velocity
+    ``velocity`` (m/s, non-zero) and acceleration ``acceleration`` (m/s^2)."""
+    return float(velocity[0] * acceleration[1] - velocity[1] * acceleration[0]) / float(velocity @ velocity)
 
 
 class LineOfSightGuidance(FollowerLaw):
@@ -68,7 +74,7 @@ class LineOfSightGuidance(FollowerLaw):
             aim = e + g["lookahead_m"] * t
             along, cross = float(e @ t), float(t[0] * e[1] - t[1] * e[0])
             target_speed = max(0.0, speed + g["k_s"] * along)
-            r_t = float(v_t[0] * a_t[1] - v_t[1] * a_t[0]) / (speed * speed)
+            r_t = course_rate(v_t, a_t)
         else:  # a target at rest: aim at the slot itself
             aim, along, cross = e, float(math.hypot(e[0], e[1])), 0.0
             target_speed, r_t = g["k_s"] * along, 0.0
