@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from formation_mj import simulation
+from formation_mj.config.catalog import scene_names, scene_path
 from formation_mj.config.scene import SceneError, load_scene
 from formation_mj.control.controller import YAW_LAWS
 from formation_mj.errors import OutputError, PlantError
@@ -17,6 +18,17 @@ from formation_mj.outputs import metrics, output, plots
 from formation_mj.outputs.run_folder import write_run
 
 __all__ = ["main"]
+
+
+class _VersionAction(argparse.Action):
+    """--version: the versions of formation-mj, MuJoCo, numpy and Python (imported only when asked)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest, nargs=0, default=default, help=help or "print the versions and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(_version())
+        parser.exit()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -43,9 +55,9 @@ def _output_folder(path: Path) -> Path:
     return output.writable_folder(path)
 
 
-def _write_run(result: simulation.RunResult, out: Path) -> dict:
-    """summary.json, trajectory.npz, paths.png and errors.png of one run."""
-    return write_run(result, out)
+def _write_run(result: simulation.RunResult, out: Path, args: argparse.Namespace) -> dict:
+    """summary.json, scene.toml (and its files), trajectory.npz and the figures of one run."""
+    return write_run(result, out, command=args.command_line)
 
 
 def _law(summary: dict) -> str:
@@ -73,7 +85,7 @@ def _report(summary: dict) -> str:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    scene = load_scene(args.scene, tuple(args.set), force=args.force)
+    scene = load_scene(scene_path(args.scene), tuple(args.set), force=args.force)
     if args.video:
         _video_options(args)  # refused before the run, not after it
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-{args.plant}")
@@ -82,15 +94,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.quiet and sys.stderr.isatty():
         sys.stderr.write("\n")
     try:
-        summary = _write_run(result, out)
+        summary = _write_run(result, out, args)
     except OutputError as exc:
         if not args.fallback_out:
             raise
         spare = _output_folder(Path(args.fallback_out))
-        _write_run(result, spare)
+        _write_run(result, spare, args)
         print(f"formation-mj: error: {_one_line(exc)}; the results were written to {spare} instead", file=sys.stderr)
         return 4
-    print(f"wrote {out}/summary.json, trajectory.npz, paths.png, errors.png")
+    print(f"wrote {out}/summary.json, scene.toml, trajectory.npz, paths.png, errors.png")
     print(_report(summary))
     if args.video:
         _render(scene, result.trajectory, out / "video.mp4", args)
@@ -143,7 +155,13 @@ def _cmd_render(args: argparse.Namespace) -> int:
     except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as exc:
         message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise SceneError(f"{run}: not a finished run (summary.json and trajectory.npz): {message}") from None
-    scene = load_scene(summary["scene_file"], tuple(summary.get("scene_overrides", ())))
+    copy = run / summary["scene_file"]
+    if not Path(summary["scene_file"]).is_absolute() and copy.is_file():
+        scene = load_scene(copy)  # the folder's own copy: overrides applied, hulls beside it
+    else:  # a folder from formation-mj 0.1, which kept no copy
+        print(f"formation-mj: warning: {run} holds no copy of its scene; re-reading {summary['scene_file']} "
+              "(an edit since the run changes the video)", file=sys.stderr)
+        scene = load_scene(summary["scene_file"], tuple(summary.get("scene_overrides", ())))
     if scene.names != trajectory.names:
         raise SceneError(f"{run}: trajectory vessels {trajectory.names} do not match {scene.path} {scene.names}")
     _render(scene, trajectory, Path(args.out) if args.out else run / "video.mp4", args)
@@ -252,12 +270,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from formation_mj import validation
 
-    scene = load_scene(args.scene, tuple(args.set), force=args.force)
+    scene = load_scene(scene_path(args.scene), tuple(args.set), force=args.force)
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-validation")
     print(f"validating {scene.path} on {', '.join(validation.VALIDATED_PLANTS)}", file=sys.stderr)
     results, report = validation.validate(scene)
     for plant, result in results.items():
-        print(_report(_write_run(result, _output_folder(out / plant))))
+        print(_report(_write_run(result, _output_folder(out / plant), args)))
     output.write_json(out / "validation.json", report)
     plots.plot_overlay({p: r.trajectory for p, r in results.items()}, out / "paths_overlay.png",
                        title=f"{scene.name}: paths on each plant")
@@ -273,7 +291,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     from formation_mj.plants import fluid
     from formation_mj.plants.spec import plant_spec
 
-    scene = load_scene(args.scene, tuple(args.set), force=args.force)
+    scene = load_scene(scene_path(args.scene), tuple(args.set), force=args.force)
     result = fluid.calibrate(plant_spec(scene))
     speeds = scene.mujoco.calibration_speeds
     print(f"fluid calibration of {scene.path} over |vx| <= {speeds[0]} m/s, |vy| <= {speeds[1]} m/s, "
@@ -304,8 +322,9 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
+    from tomli_w import dumps
+
     from formation_mj.config.generate import FleetSpec, fleet_scene
-    from formation_mj.config.toml_writer import dumps
     from formation_mj.dynamics.vessel import ParameterError
 
     out = Path(args.out)
@@ -345,7 +364,7 @@ def _video_arguments(parser: argparse.ArgumentParser) -> None:
 def _scene_command(sub, name: str, help: str, default_out: str | None) -> argparse.ArgumentParser:
     """A subcommand taking a scene file, --out and --set."""
     parser = sub.add_parser(name, help=help)
-    parser.add_argument("scene", help="scene file (TOML)")
+    parser.add_argument("scene", help="scene file (TOML), or a shipped scene's name (formation-mj scenes)")
     parser.add_argument("--out", help=f"output folder (default: {default_out})" if default_out else "also write its JSON here")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene key, e.g. --set controller.epsilon=0 (a TOML literal)")
@@ -353,9 +372,41 @@ def _scene_command(sub, name: str, help: str, default_out: str | None) -> argpar
     return parser
 
 
+def _cmd_scenes(args: argparse.Namespace) -> int:
+    import tomllib
+
+    from formation_mj.config.catalog import scenes_folder
+
+    folder = scenes_folder()
+    for name in scene_names():
+        try:
+            with open(folder / f"{name}.toml", "rb") as f:
+                description = str(tomllib.load(f).get("description", ""))
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            description = f"(unreadable: {exc})"
+        print(f"{name:24s} {description}")
+    print(f"(in {folder}; run one with: formation-mj run NAME)", file=sys.stderr)
+    return 0
+
+
+def _version() -> str:
+    import platform
+
+    import mujoco
+    import numpy
+
+    import formation_mj
+
+    return (f"formation-mj {formation_mj.__version__} (MuJoCo {mujoco.__version__}, numpy {numpy.__version__}, "
+            f"Python {platform.python_version()})")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="formation-mj", description="Formation-control testbed for underactuated surface vessels.")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    lst = sub.add_parser("scenes", help="list the shipped scenes (run one by name)")
+    lst.set_defaults(func=_cmd_scenes)
     run = _scene_command(sub, "run", "run one scene and write summary, trajectory and figures", "runs/SCENE-PLANT")
     run.add_argument("--plant", choices=simulation.PLANTS, default="mujoco", help="which plant to simulate (default: mujoco)")
     run.add_argument("--fallback-out", help="where to write the results if --out fails after the run (exit code 4)")
@@ -410,6 +461,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.command_line = ["formation-mj", *(sys.argv[1:] if argv is None else argv)]  # for the run's provenance
     try:
         if args.command == "render" or getattr(args, "video", False):
             from formation_mj.outputs.gl import RenderingUnavailable, select_backend

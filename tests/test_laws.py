@@ -290,3 +290,13 @@ high = [0.0, 0.0]
     for r in range(2):
         assert len({rows[point * 2 + r]["x2"] for point in range(3)}) == 1
     assert rows[0]["x2"] != rows[1]["x2"]
+
+
+def test_the_cascade_forms_on_a_persistent_turn_but_not_on_a_straight_leg():
+    """The cascade's persistent-excitation condition on r_d (docs/baselines.md)."""
+    circle = ("simulation.duration_s=90", "leader.segments=[{duration_s=90.0, surge_speed_m_s=0.3, yaw_rate_deg_s=-10.0}]")
+    straight = ("simulation.duration_s=30",)
+    on_circle = fm.run("paper_triangle", controller="cascade", overrides=circle).trajectory
+    on_line = fm.run("paper_triangle", controller="cascade", overrides=straight).trajectory
+    assert np.max(on_circle.formation_error[-1]) < 0.1
+    assert np.max(on_line.formation_error[-1]) > 0.5

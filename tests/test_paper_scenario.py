@@ -103,7 +103,10 @@ def test_same_scene_same_output_bit_for_bit(tmp_path):
     a, b = (json.loads((o / "summary.json").read_text()) for o in outs)
     for volatile in ("wall_time_s", "setup_time_s", "real_time_factor"):
         a.pop(volatile), b.pop(volatile)
+    for volatile in ("created_utc", "command"):  # the time, and the --out folder each names
+        a["provenance"].pop(volatile), b["provenance"].pop(volatile)
     assert a == b
+    assert (outs[0] / "scene.toml").read_bytes() == (outs[1] / "scene.toml").read_bytes()
 
 
 def test_rk4_converges_to_the_adaptive_solution():

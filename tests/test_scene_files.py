@@ -18,7 +18,7 @@ import pytest
 
 from formation_mj.cli import main
 from formation_mj.config.scene import SceneError, load_scene
-from formation_mj.config.toml_writer import dumps
+from tomli_w import dumps
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "scenes" / "paper_triangle.toml"
@@ -291,7 +291,7 @@ def _check_message(message: str, file: str, key: str | None, problem: str) -> No
 
 # --- tests --------------------------------------------------------------------------------
 
-def test_writer_round_trips_the_reference_scene():
+def test_a_scene_written_as_toml_round_trips():  # what generate and run folders rely on
     assert tomllib.loads(dumps(DATA)) == DATA
 
 

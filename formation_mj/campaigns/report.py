@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 from formation_mj.outputs.output import atomic_write_bytes  # noqa: E402
 from formation_mj.outputs.plots import vessel_colours  # noqa: E402
 
-__all__ = ["write_report", "FOLLOWER_METRICS"]
+__all__ = ["write_report", "group_table", "FOLLOWER_METRICS"]
 
 FOLLOWER_METRICS = ("settle_time_s", "final_position_error_m", "ultimate_bound_m", "peak_abs_tau1", "peak_abs_tau2",
                     "peak_applied_abs_tau1", "peak_applied_abs_tau2", "saturated_s")
@@ -51,8 +51,65 @@ def _numeric(records, name):
     return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
 
 
+GROUP_COLUMNS = ("runs", "settled", "diverged", "failed", "median_settle_s", "worst_settle_s",
+                 "median_final_error_m", "median_ultimate_bound_m", "median_peak_abs_tau2", "median_saturated_s")
+
+
+def _median(values) -> float | None:
+    finite = [v for v in values if v is not None and np.isfinite(v)]
+    return float(np.median(finite)) if finite else None
+
+
+def group_table(records: dict[int, dict], name: str, by: str | None = None) -> list[dict]:
+    """One row per value of the parameter ``name`` (e.g. a grid over ``controller.law``),
+    and of ``by`` too where given (e.g. the report's x): how many runs settle, diverge or
+    fail, and medians over runs of the worst follower's final error, ultimate bound, peak
+    |tau2| and time saturated (``GROUP_COLUMNS``)."""
+    def key(r):
+        return (_cell(r["parameters"].get(name)), _cell(r["parameters"].get(by)) if by else None)
+
+    rows = []
+    for value, level in dict.fromkeys(key(r) for r in records.values()):
+        group = [r for r in records.values() if key(r) == (value, level)]
+        ok = [r["summary"] for r in group if r["summary"]]
+
+        def worst(metric, summaries=ok):
+            out = []
+            for s in summaries:
+                values = [f.get(metric) for f in s["followers"].values()]
+                out.append(None if any(v is None for v in values) else max(values))
+            return out
+
+        settles = [s["formation_settle_time_s"] for s in ok if s["formation_settle_time_s"] is not None]
+        rows.append({name: value, **({by: level} if by else {}), "runs": len(group), "settled": len(settles),
+                     "diverged": sum(r["status"] == "diverged" for r in group),
+                     "failed": sum(r["status"] == "error" for r in group),
+                     "median_settle_s": _median(settles), "worst_settle_s": max(settles) if settles else None,
+                     "median_final_error_m": _median(worst("final_position_error_m")),
+                     "median_ultimate_bound_m": _median(worst("ultimate_bound_m")),
+                     "median_peak_abs_tau2": _median(worst("peak_abs_tau2")),
+                     "median_saturated_s": _median(worst("saturated_s"))})
+    return rows
+
+
+def _markdown(rows: list[dict]) -> str:
+    def fmt(v):
+        return "" if v is None else f"{v:.3g}" if isinstance(v, float) else str(v)
+    header = list(rows[0])
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(fmt(row[k]) for k in header) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _categorical(records) -> list[str]:
+    """Parameters whose values are strings (a grid over laws, yaw laws, plants...)."""
+    names = dict.fromkeys(k for r in records.values() for k in r["parameters"])
+    return [n for n in names if all(isinstance(r["parameters"].get(n), str) for r in records.values())]
+
+
 def write_report(records: dict[int, dict], out: Path, *, x: str | None = None) -> list[Path]:
-    """Write results.csv and the plots into ``out``; returns the files written."""
+    """Write results.csv, a table by each categorical parameter (``by_<name>.csv`` and
+    ``.md``) and the plots into ``out``; returns the files written."""
     header, rows = _rows(records)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -60,6 +117,16 @@ def write_report(records: dict[int, dict], out: Path, *, x: str | None = None) -
     writer.writerows(rows)
     atomic_write_bytes(out / "results.csv", buffer.getvalue().encode())
     written = [out / "results.csv"]
+    for name in _categorical(records):
+        table = group_table(records, name, x if x and x != name and _numeric(records, x) else None)
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=list(table[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows({k: _cell(v) for k, v in row.items()} for row in table)
+        stem = "by_" + "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+        atomic_write_bytes(out / f"{stem}.csv", buffer.getvalue().encode())
+        atomic_write_bytes(out / f"{stem}.md", _markdown(table).encode())
+        written += [out / f"{stem}.csv", out / f"{stem}.md"]
     ok = {i: r for i, r in records.items() if r["summary"]}
     if not ok:
         return written

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from formation_mj.config.catalog import scene_path
 from formation_mj.control.controller import YAW_LAWS
 from formation_mj.dynamics.vessel import ParameterError
 
@@ -40,7 +41,7 @@ __all__ = ["FleetSpec", "FORMATIONS", "TOPOLOGIES", "slots", "links", "fleet_sce
 FORMATIONS = ("line", "column", "wedge", "grid")
 TOPOLOGIES = ("star", "chain", "tree", "mesh")
 CRUISE_M_S = 0.3  # every vessel starts at the leader's cruise speed
-TEMPLATE = Path(__file__).resolve().parents[2] / "scenes" / "paper_triangle.toml"
+TEMPLATE = scene_path("paper_triangle")
 
 
 @dataclasses.dataclass(frozen=True)

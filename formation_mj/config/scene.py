@@ -8,6 +8,7 @@ key and the problem on one line.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import re
@@ -149,6 +150,8 @@ class Scene:
     current: Current = Current()  # ocean current field
     overrides: tuple[str, ...] = ()  # the --set KEY=VALUE assignments applied on top of the file
     law: LawSpec = LawSpec("paper", PaperLaw)  # [controller] law and its parameters
+    # the parsed TOML the scene was built from, overrides applied (what a run folder copies)
+    data: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     def follower_setups(self) -> dict[str, FollowerSetup]:
         """What each follower knows before it starts (``FollowerSetup``), by name, in ``Topology.order``."""
@@ -572,7 +575,7 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
     scene = Scene(
         file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings,
-        network, current, law=law,
+        network, current, law=law, data=copy.deepcopy(data),
     )
     _check_law(scene, controller_table)
     if scene.record_bytes > MAX_TRAJECTORY_BYTES and not force:

@@ -186,7 +186,17 @@ def load() -> ctypes.CDLL:
     from formation_mj.native.structs import check_layout
 
     check_layout(lib)
+    _BUILD_INFO.update(compiler=compiler, compiler_version=version, flags=" ".join(FLAGS), library=str(target))
     return lib
+
+
+_BUILD_INFO: dict[str, str] = {}
+
+
+def build_info() -> dict[str, str]:
+    """How the loaded library was built (compiler, its version, flags, file); empty if
+    ``load`` has not succeeded in this process."""
+    return dict(_BUILD_INFO)
 
 
 def _declare_probes(lib: ctypes.CDLL) -> None:

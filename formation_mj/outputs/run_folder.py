@@ -6,14 +6,16 @@ from pathlib import Path
 
 from formation_mj.errors import OutputError
 from formation_mj.outputs import metrics, output, plots
+from formation_mj.outputs.provenance import SCENE_COPY, provenance, write_scene_copy
 from formation_mj.simulation import RunResult
 
 __all__ = ["write_run", "FILES"]
 
-FILES = ("summary.json", "trajectory.npz", "paths.png", "errors.png")
+FILES = ("summary.json", "scene.toml", "trajectory.npz", "paths.png", "errors.png")
 
 
-def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_options=None) -> dict:
+def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_options=None,
+              command: list[str] | None = None) -> dict:
     """Write a run's files into ``out`` (created) and return its summary.
 
     Args:
@@ -21,6 +23,11 @@ def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_
         out: the folder.
         video: also render ``video.mp4`` (headless; ``video_options``: a
             ``formation_mj.outputs.video.VideoOptions``, default options if None).
+        command: the command line recorded in the provenance (default ``sys.argv``).
+
+    The folder is self-contained: ``scene.toml`` is the scene as it ran with its hull
+    files (and a law file) copied beside it, and ``summary.json`` records the provenance
+    (versions, engine, compiler, git commit, command line).
 
     Raises:
         OutputError: the folder or a file cannot be written (one line).
@@ -28,8 +35,12 @@ def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_
     out = output.writable_folder(Path(out))
     scene, plant = result.scene, result.plant
     summary = metrics.summarize(result)
+    summary["scene_source"] = summary["scene_file"]
+    summary["scene_file"] = SCENE_COPY  # relative to the folder: it travels with it
+    summary["provenance"] = provenance(result.engine, result.loop, command)
     output.write_json(out / "summary.json", summary)
     output.write_npz(out / "trajectory.npz", result.trajectory.arrays())
+    write_scene_copy(scene, out)
     law = "" if result.law == "paper" else f", law {result.law}"
     try:
         plots.plot_paths(result.trajectory, scene.topology, out / "paths.png",

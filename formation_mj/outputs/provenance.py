@@ -1,0 +1,107 @@
+"""What makes a run folder self-contained: the effective scene with its hulls (and a law
+file) copied beside it, and the provenance of the software that produced it."""
+
+from __future__ import annotations
+
+import copy
+import datetime
+import platform
+import shlex
+import shutil
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import tomli_w
+
+from formation_mj.config.scene import Scene
+from formation_mj.errors import OutputError
+from formation_mj.outputs.output import atomic_write_bytes
+
+__all__ = ["provenance", "write_scene_copy", "versions", "SCENE_COPY"]
+
+SCENE_COPY = "scene.toml"  # the effective scene in a run folder
+HULLS = "hulls"  # its hull files
+LAWS = "laws"  # a law's Python file, where the scene names one
+
+
+def versions() -> dict[str, str]:
+    """Versions of formation-mj and of what it runs on."""
+    out = {}
+    for name in ("formation-mj", "mujoco", "numpy", "scipy", "matplotlib"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    out["python"] = platform.python_version()
+    out["platform"] = platform.platform()
+    return out
+
+
+def _git_commit() -> str | None:
+    """The commit of the clone formation-mj runs from (``+dirty`` with local changes), or None."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        return None
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=10)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if head.returncode:
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+
+
+def provenance(engine: str, loop: str, command: list[str] | None = None) -> dict:
+    """Versions, the engine and loop that ran, the native compiler where it ran, the git
+    commit when run from a clone, the command line and the time (UTC)."""
+    out: dict = {"versions": versions(), "engine": engine, "loop": loop}
+    if engine == "native":
+        from formation_mj import native
+
+        out["native_build"] = native.build_info()
+    out["git_commit"] = _git_commit()
+    out["command"] = shlex.join(sys.argv if command is None else command)
+    out["created_utc"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    return out
+
+
+def write_scene_copy(scene: Scene, folder: Path, name: str = SCENE_COPY) -> Path:
+    """Write ``folder/name``: the scene as it ran (its file with every override applied),
+    with each hull file copied to ``folder/hulls`` and a law file to ``folder/laws``, and
+    the paths in the copy pointing at them. Loading the copy gives the same scene.
+
+    Raises:
+        OutputError: a file cannot be written or copied.
+    """
+    data = copy.deepcopy(scene.data)
+    base = Path(scene.path).resolve().parent
+    try:
+        for type_name, table in data.get("vessel_types", {}).items():
+            if isinstance(table, dict) and isinstance(table.get("mjcf"), str):
+                source = (base / table["mjcf"]).resolve()
+                target = folder / HULLS / f"{type_name}{source.suffix or '.xml'}"
+                target.parent.mkdir(exist_ok=True)
+                shutil.copyfile(source, target)
+                table["mjcf"] = f"{HULLS}/{target.name}"
+        controller = data.get("controller", {})
+        law = controller.get("law") if isinstance(controller, dict) else None
+        module, _, attribute = law.rpartition(":") if isinstance(law, str) else ("", "", "")
+        if module.endswith(".py"):
+            source = (base / module).resolve()
+            target = folder / LAWS / source.name
+            target.parent.mkdir(exist_ok=True)
+            shutil.copyfile(source, target)
+            controller["law"] = f"{LAWS}/{source.name}:{attribute}"
+    except OSError as exc:
+        raise OutputError(f"{folder}: cannot copy the scene's files: {exc.strerror or exc}") from None
+    header = (f"# The scene of this run: {scene.path}"
+              + (f" with --set {' --set '.join(scene.overrides)}" if scene.overrides else "")
+              + f"; its files copied beside it ({HULLS}/, {LAWS}/).\n")
+    path = folder / name
+    atomic_write_bytes(path, (header + tomli_w.dumps(data)).encode())
+    return path

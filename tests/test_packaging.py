@@ -1,0 +1,143 @@
+"""A real package: the wheel carries the shipped scenes and hulls and runs them by name
+from anywhere; run folders are self-contained and say what produced them."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import venv
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import formation_mj as fm
+from formation_mj import simulation
+from formation_mj.cli import main
+from formation_mj.config.scene import SceneError, load_scene
+from helpers import PAPER_SCENE, ROOT
+
+
+def test_version_and_python_dash_m(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"formation-mj {fm.__version__} (MuJoCo ") and "Python" in out
+    done = subprocess.run([sys.executable, "-m", "formation_mj", "--version"], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0 and done.stdout == out
+
+
+def test_shipped_scenes_are_listed_and_run_by_name(capsys, tmp_path):
+    assert main(["scenes"]) == 0
+    listed = capsys.readouterr().out
+    assert "paper_triangle" in listed and "Section IV" in listed
+    assert fm.scene_path("paper_triangle") == fm.scene_path(str(PAPER_SCENE)).resolve()
+    with pytest.raises(SceneError, match="no such scene file or shipped scene .*paper_triangle"):
+        fm.scene_path("paper_triangel")
+    assert main(["run", "paper_triangle", "--plant", "model", "--out", str(tmp_path / "r"), "--quiet",
+                 "--set", "simulation.duration_s=0.1"]) == 0
+
+
+def test_project_files_a_user_cites_and_licenses_by():
+    assert "Apache License" in (ROOT / "LICENSE").read_text() and "Version 2.0" in (ROOT / "LICENSE").read_text()
+    citation = (ROOT / "CITATION.cff").read_text()
+    assert "cff-version: 1.2.0" in citation and "Singularity-Free Decentralized Formation Tracking" in citation
+
+
+def _run_folder(tmp_path, *overrides):
+    out = tmp_path / "run"
+    assert main(["run", str(PAPER_SCENE), "--plant", "model", "--out", str(out), "--quiet",
+                 "--set", "simulation.duration_s=0.5", *overrides]) == 0
+    return out
+
+
+def test_a_run_folder_holds_the_effective_scene_its_hulls_and_its_provenance(tmp_path):
+    out = _run_folder(tmp_path, "--set", "controller.k1=4.5", "--set", "vessels[1].position_m=[-1.0, -2.0]")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scene_file"] == "scene.toml" and summary["scene_source"] == str(PAPER_SCENE.resolve())
+    p = summary["provenance"]
+    assert set(p["versions"]) >= {"formation-mj", "mujoco", "numpy", "python"}
+    assert p["engine"] == "python" and p["loop"] == "python" and "run" in p["command"] and p["created_utc"]
+    assert p["git_commit"] is None or len(p["git_commit"].split("+")[0]) == 40
+    assert sorted(x.name for x in (out / "hulls").iterdir()) == ["linear.xml", "nonlinear.xml"]
+    copy = load_scene(out / "scene.toml")
+    original = load_scene(PAPER_SCENE, ("simulation.duration_s=0.5", "controller.k1=4.5",
+                                        "vessels[1].position_m=[-1.0, -2.0]"))
+    assert copy.gains == original.gains and copy.topology == original.topology and copy.leader == original.leader
+    def same(v):
+        return v.name, v.model, v.plant_model, v.position, v.heading, v.velocity
+    assert [same(v) for v in copy.vessels] == [same(v) for v in original.vessels]
+    assert all(v.type.mjcf.parent == out / "hulls" for v in copy.vessels)
+    again = simulation.run(copy, "model").trajectory
+    np.testing.assert_array_equal(again.poses, np.load(out / "trajectory.npz")["poses"])
+
+
+def test_render_uses_the_folders_copy_not_the_edited_original(tmp_path, capsys):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(PAPER_SCENE.read_text().replace("../models/", f"{ROOT}/models/"))
+    out = tmp_path / "run"
+    assert main(["run", str(scene), "--plant", "model", "--out", str(out), "--quiet",
+                 "--set", "simulation.duration_s=0.3"]) == 0
+    scene.write_text("not a scene any more")
+    assert main(["render", str(out), "--width", "160", "--height", "96", "--quiet"]) == 0
+    assert (out / "video.mp4").stat().st_size > 0
+    capsys.readouterr()
+    summary = json.loads((out / "summary.json").read_text())  # a 0.1 folder: no copy, an absolute path
+    summary["scene_file"] = str(PAPER_SCENE)
+    (out / "summary.json").write_text(json.dumps(summary))
+    (out / "scene.toml").unlink()
+    assert main(["render", str(out), "--width", "160", "--height", "96", "--quiet"]) == 0
+    assert "holds no copy of its scene" in capsys.readouterr().err
+
+
+def test_a_law_file_travels_with_the_run_folder(tmp_path):
+    (tmp_path / "mine.py").write_text("import formation_mj as fm\nclass Zero(fm.FollowerLaw):\n"
+                                      "    def step(self, obs):\n        return 0.0, 0.0\n")
+    scene = tmp_path / "scene.toml"
+    text = PAPER_SCENE.read_text().replace("../models/", f"{ROOT}/models/")
+    scene.write_text(text.replace("[controller]          # Section IV gains", '[controller]\nlaw = "mine.py:Zero"'))
+    out = tmp_path / "run"
+    assert main(["run", str(scene), "--plant", "model", "--out", str(out), "--quiet",
+                 "--set", "simulation.duration_s=0.2"]) == 0
+    assert (out / "laws" / "mine.py").is_file()
+    assert load_scene(out / "scene.toml").law.name == "laws/mine.py:Zero"
+
+
+@pytest.mark.slow
+def test_the_wheel_carries_the_scenes_and_runs_them_from_an_empty_folder(tmp_path):
+    """pip install of the built wheel (not editable) into a fresh environment; the run
+    finds the shipped scene and its hulls inside the installed package."""
+    wheels = tmp_path / "wheels"
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(ROOT)],
+                           capture_output=True, text=True, timeout=600)
+    assert built.returncode == 0, built.stderr
+    wheel = next(wheels.glob("formation_mj-*.whl"))
+    names = zipfile.ZipFile(wheel).namelist()
+    for needed in ("formation_mj/_data/scenes/paper_triangle.toml", "formation_mj/_data/models/paper_linear_vessel.xml",
+                   "formation_mj/_data/scenes/campaigns/law_comparison.toml", "formation_mj/native/fleet.c",
+                   "formation_mj/py.typed"):
+        assert needed in names, needed
+    env_dir = tmp_path / "env"
+    venv.EnvBuilder(system_site_packages=True, with_pip=True).create(env_dir)
+    python = env_dir / "bin" / "python"
+    installed = subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
+                                str(wheel)], capture_output=True, text=True, timeout=600)
+    assert installed.returncode == 0, installed.stderr
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    environment = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
+    where = subprocess.run([str(python), "-c", "import formation_mj; print(formation_mj.__file__)"], cwd=empty,
+                           capture_output=True, text=True, timeout=120, env=environment)
+    assert str(env_dir) in where.stdout, (where.stdout, where.stderr)  # the wheel's copy, not the clone's
+    done = subprocess.run([str(env_dir / "bin" / "formation-mj"), "run", "paper_triangle", "--plant", "model",
+                           "--out", "out", "--quiet", "--set", "simulation.duration_s=0.2"], cwd=empty,
+                          capture_output=True, text=True, timeout=300, env=environment)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((empty / "out" / "summary.json").read_text())
+    assert "_data/scenes/paper_triangle.toml" in summary["scene_source"]
+    assert (empty / "out" / "scene.toml").is_file() and summary["provenance"]["versions"]["formation-mj"]
