@@ -8,6 +8,7 @@ import json
 import shutil
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from formation_mj import simulation
 from formation_mj.config.catalog import scene_names, scene_path
@@ -32,7 +33,7 @@ class _VersionAction(argparse.Action):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit code 2, no usage dump
+    def error(self, message: str) -> NoReturn:  # one line, exit code 2, no usage dump
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(2)
 
@@ -72,7 +73,7 @@ def _report(summary: dict) -> str:
                                  for n, f in followers.items())
     else:  # a large fleet: the worst follower and how many settled
         finals = {n: f["final_position_error_m"] for n, f in followers.items() if f["final_position_error_m"] is not None}
-        worst = max(finals, key=finals.get) if finals else None
+        worst = max(finals, key=lambda name: finals[name]) if finals else None
         settled = sum(f["settle_time_s"] is not None for f in followers.values())
         per_follower = (f"{settled}/{len(followers)} followers settled; largest final error "
                         f"{_num(finals.get(worst), '.2e', ' m')} ({worst})")

@@ -30,7 +30,12 @@ PLANTS = ("mujoco", "mujoco-fluid", "model")
 # What fleet.c's fm_run returns: OK, WARNING (MuJoCo raised a warning), NONFINITE (non-finite
 # or huge MuJoCo state), BAD_INPUT (non-finite control input), YAW_SINGULAR (literal (23) with
 # z3 == 0), SPEED_SINGULAR (literal (12) with vx_bar == 0); the codes are fleet.h's FM_STATUS.
-NativeStatus = enum.IntEnum("NativeStatus", header.codes("FM_STATUS"))
+def _status_enum() -> Any:
+    """Built from fleet.h at import (its one source): its members are unknown to a type checker."""
+    return enum.IntEnum("NativeStatus", header.codes("FM_STATUS"))
+
+
+NativeStatus = _status_enum()
 
 
 @dataclasses.dataclass(frozen=True)

@@ -123,11 +123,11 @@ class Campaign:
         # samples and seeds (common random numbers: laws or gains compared on the same starts
         # and disturbances).
         rng = np.random.default_rng([self.seed, rest])
-        for axis in self.sampled:
-            value = rng.uniform(axis.low, axis.high)
-            value = value.tolist() if isinstance(value, np.ndarray) else float(value)
-            parameters[axis.name] = value
-            assignments[axis.key] = value
+        for sampled in self.sampled:
+            drawn = rng.uniform(sampled.low, sampled.high)
+            value = drawn.tolist() if isinstance(drawn, np.ndarray) else float(drawn)
+            parameters[sampled.name] = value
+            assignments[sampled.key] = value
         if self.replicates > 1:
             parameters["replicate"] = replicate
         base_seed = self.base_data.get("simulation", {}).get("seed", 0)  # an integer: checked by load_campaign
@@ -258,7 +258,7 @@ def load_campaign(path: str | Path, *, force: bool = False) -> Campaign:
             raise t.error("low and high must be numbers or equal-length arrays with low <= high", "low")
         if not (np.all(np.isfinite(lows.astype(float))) and np.all(np.isfinite(highs.astype(float)))):
             raise t.error("low and high must be finite", "high")
-        sampled.append(SampledAxis(t.get("name", "str"), t.get("key", "str"), low, high))
+        sampled.append(SampledAxis(t.get("name", "str"), t.get("key", "str"), low, high))  # type: ignore[arg-type]
         t.finish()
     samples = top.get("samples", "int", 0)
     if sampled and samples < 1:

@@ -120,9 +120,9 @@ def write_report(records: dict[int, dict], out: Path, *, x: str | None = None) -
     for name in _categorical(records):
         table = group_table(records, name, x if x and x != name and _numeric(records, x) else None)
         buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=list(table[0]), lineterminator="\n")
-        writer.writeheader()
-        writer.writerows({k: _cell(v) for k, v in row.items()} for row in table)
+        table_writer = csv.DictWriter(buffer, fieldnames=list(table[0]), lineterminator="\n")
+        table_writer.writeheader()
+        table_writer.writerows({k: _cell(v) for k, v in row.items()} for row in table)
         stem = "by_" + "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
         atomic_write_bytes(out / f"{stem}.csv", buffer.getvalue().encode())
         atomic_write_bytes(out / f"{stem}.md", _markdown(table).encode())
@@ -174,10 +174,10 @@ def write_report(records: dict[int, dict], out: Path, *, x: str | None = None) -
         fig, ax = plt.subplots(figsize=(7, 6), dpi=150)
         for p, marker in zip(positions, "os^D"):
             for converged in (True, False):
-                pts = [r["parameters"][p] for r in records.values()
-                       if (r["summary"] is not None and r["summary"]["formation_settle_time_s"] is not None) == converged]
-                if pts:
-                    pts = np.array(pts)
+                found = [r["parameters"][p] for r in records.values()
+                         if (r["summary"] is not None and r["summary"]["formation_settle_time_s"] is not None) == converged]
+                if found:
+                    pts = np.array(found)
                     ax.scatter(pts[:, 0], pts[:, 1], marker=marker, s=18, facecolors="none" if converged else "tab:red",
                                edgecolors="tab:green" if converged else "tab:red",
                                label=f"{p}: {'settles' if converged else 'does not settle'} ({len(pts)})")

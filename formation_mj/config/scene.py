@@ -402,7 +402,7 @@ def _mujoco(top: TomlTable) -> MujocoSettings:
 
 
 def _vessels(top: TomlTable, types: dict[str, VesselType]) -> tuple[VesselSpec, ...]:
-    specs = []
+    specs: list[VesselSpec] = []
     for t in top.tables("vessels"):
         name = t.get("name", "str")
         if not name or not name.isprintable() or "/" in name:  # it prefixes MuJoCo names and labels figures
@@ -471,7 +471,7 @@ def _topology(top: TomlTable, names: tuple[str, ...], leader: str) -> Topology:
     except TopologyError as exc:
         if exc.link is None:
             raise top.error(str(exc), "links") from None
-        key = {"offset": "offset_m"}.get(exc.field, exc.field)
+        key = {"offset": "offset_m"}.get(exc.field or "", exc.field)
         raise top.error(str(exc), f"links[{exc.link}]" + (f".{key}" if key else "")) from None
 
 

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -198,7 +199,7 @@ class FollowerController:
         heading: float,
         v: np.ndarray,
         relative_positions: np.ndarray,
-        messages: list[Broadcast],
+        messages: Sequence[Broadcast],
     ) -> ControlOutput:
         """Compute the held input for the next control period.
 
@@ -290,6 +291,8 @@ class PaperLaw(FollowerLaw):
 
     def extras(self) -> dict:
         o = self.last
+        if o is None:
+            return {}
         return {"z": o.z, "errors": o.error, "psi": o.psi, "low_speed": o.reference.low_speed_active}
 
     def parameters(self) -> dict:

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
@@ -170,7 +171,7 @@ class ReferenceGenerator:
         self._last: tuple[float, float] | None = None
 
     def update(
-        self, own_heading: float, relative_positions: np.ndarray, messages: list[Broadcast]
+        self, own_heading: float, relative_positions: np.ndarray, messages: Sequence[Broadcast]
     ) -> Reference:
         """The reference now.
 
@@ -194,6 +195,8 @@ class ReferenceGenerator:
 
     def advance(self, h: float) -> None:
         """Integrate theta_bar over one control period ``h`` (s) after an update."""
+        if self._last is None or self.heading is None:
+            raise RuntimeError("advance before update: the reference has no rate to integrate")
         omega, omega_dot = self._last
         self.heading += h * omega + 0.5 * h * h * omega_dot
 

@@ -34,17 +34,17 @@ def _lists() -> dict[str, list[tuple[str, str | None, str | None]]]:
     return lists
 
 
-def fields(name: str) -> list[tuple[str, str]]:
+def fields(name: str) -> list[tuple[str, str]]:  # noqa: D401
     """``(kind, field name)`` of list ``name`` (e.g. ``"FM_LOOP_FIELDS"``), in order."""
     out = []
     for macro, first, second in _lists()[name]:
         if macro.startswith("FM_"):  # a nested list: FM_GAIN_FIELDS(FIELD)
             out += fields(macro)
         else:
-            out.append((first, second))
+            out.append((str(first), str(second)))
     return out
 
 
 def codes(name: str) -> dict[str, int]:
     """``{NAME: value}`` of code list ``name`` (e.g. ``"FM_STATUS"``), in order."""
-    return {first: int(second) for _, first, second in _lists()[name]}
+    return {str(first): int(str(second)) for _, first, second in _lists()[name]}

@@ -63,7 +63,7 @@ def check_layout(lib) -> None:
                                                  (Coeffs, Forces, Loop, Record))):
         count = lib.fm_layout(which, -2)
         theirs = [(lib.fm_layout_name(which, k).decode(), lib.fm_layout(which, k)) for k in range(count)]
-        ours = [(name, getattr(struct, name).offset) for name, _ in struct._fields_]
+        ours = [(field[0], getattr(struct, field[0]).offset) for field in struct._fields_]
         if ours != theirs or ctypes.sizeof(struct) != lib.fm_layout(which, -1):
             first = next((f"{a} against {b}" for a, b in zip(theirs, ours) if a != b),
                          f"{len(theirs)} fields against {len(ours)}, size {lib.fm_layout(which, -1)} against "
@@ -100,7 +100,7 @@ class _Keeper(list):
         return array.ctypes.data
 
 
-def _coeffs(models: list[VesselModel], keep: _Keeper) -> Coeffs:
+def _coeffs(models: list[VesselModel], keep: _Keeper) -> ctypes.Structure:  # a Coeffs
     m, d, alpha = coefficients(models)
     return Coeffs(keep(m), keep(d), keep(alpha))
 
@@ -190,5 +190,5 @@ def pack_record(rec: dict[str, np.ndarray]) -> Packed:
         expected = np.bool_ if name == "low_speed" else np.float64  # bool: one byte, C unsigned char
         if array.dtype != expected or not array.flags.c_contiguous:
             raise TypeError(f"record {name} must be C-contiguous {np.dtype(expected).name}")
-    r = Record(*(rec[name].ctypes.data for name, _ in Record._fields_))
+    r = Record(*(rec[field[0]].ctypes.data for field in Record._fields_))
     return Packed(r, list(rec.values()))

@@ -50,7 +50,7 @@ def select_backend() -> str:
     candidates = [chosen] if user_choice else ["egl", "osmesa"]
     if _mujoco_imported():  # too late to change: check what is in force
         candidates = [chosen or "glfw"]
-    reasons = []
+    reasons: list[str] = []
     for backend in candidates:
         ok, reason = _starts(backend)
         if ok:

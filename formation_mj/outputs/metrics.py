@@ -66,7 +66,7 @@ def summarize(result: RunResult) -> dict:
                                    else float(np.count_nonzero(traj.low_speed[:, i]) * sim.control_period)),
             "saturated_s": float(np.count_nonzero(saturated[:, j]) * sim.control_period),
         }
-    settles = [f["settle_time_s"] for f in followers.values()]
+    settles: list[float | None] = [f["settle_time_s"] for f in followers.values()]
     paper = result.law == "paper"
     simulated = float(traj.time[-1])
     return {
@@ -95,6 +95,6 @@ def summarize(result: RunResult) -> dict:
         "diverged": result.diverged,
         "divergence_reason": result.reason or None,
         "settle_threshold_m": sim.settle_threshold,
-        "formation_settle_time_s": None if any(s is None for s in settles) else max(settles),
+        "formation_settle_time_s": None if any(s is None for s in settles) else max(s for s in settles if s is not None),
         "followers": followers,
     }

@@ -72,7 +72,7 @@ class VideoOptions:
             raise ValueError(f"trail_s must be >= 0, got {self.trail_s!r}")
 
 
-def _font(size: int) -> ImageFont.ImageFont:
+def _font(size: int) -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
     try:
         return ImageFont.load_default(size=size)
     except TypeError:  # Pillow without FreeType

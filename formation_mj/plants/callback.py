@@ -44,7 +44,7 @@ def native_can_chain() -> bool:
     if _registered:
         return False
     previous = _previous[0] if _native else mujoco.get_mjcb_passive()
-    return previous is None or isinstance(previous, ctypes._CFuncPtr)
+    return previous is None or isinstance(previous, ctypes._CFuncPtr)  # type: ignore[attr-defined]
 
 
 @contextlib.contextmanager
@@ -79,7 +79,10 @@ def passive_forces(data: mujoco.MjData, force: ForceFunction) -> Iterator[None]:
     def add() -> None:
         _registered[address] = force
 
-    with _registration(address, add, lambda: _registered.pop(address, None), _dispatch):
+    def remove() -> None:
+        _registered.pop(address, None)
+
+    with _registration(address, add, remove, _dispatch):
         yield
 
 

@@ -106,7 +106,7 @@ def calibrate(plant: PlantSpec) -> FluidCalibration:
     """Fit the viscosity and every vessel type's drag (one representative vessel per type)."""
     v = _samples(plant.calibration_speeds)
     types = list(dict.fromkeys(hull.type_name for hull in plant.hulls))
-    blocks = []
+    blocks: list[tuple[str, np.ndarray, np.ndarray]] = []
     for t, type_name in enumerate(types):
         i = next(k for k, hull in enumerate(plant.hulls) if hull.type_name == type_name)
         target = _paper_damping(plant.hulls[i].model, v)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -102,7 +103,7 @@ class MujocoPlant:
             raise PlantError(f"{spec.source}: current.gradient_per_s: mujoco-fluid takes only a spatially "
                              "uniform current (MuJoCo's wind)")
         self._stack: contextlib.ExitStack | None = None
-        self._native_state = None  # fleet.c's fm_state while the native forces are installed
+        self._native_state: Any = None  # fleet.c's fm_state while the native forces are installed
         self._held_steps: tuple[float, int] = (0.0, 0)  # (duration, physics steps) of the last advance
         q0, v0 = spec.initial_poses, spec.initial_velocities
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
@@ -130,7 +131,8 @@ class MujocoPlant:
         return self
 
     def __exit__(self, *exc) -> None:
-        self._stack.close()
+        if self._stack is not None:
+            self._stack.close()
         self._stack = None
         self._native_state = None
 
