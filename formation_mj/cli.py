@@ -38,14 +38,11 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _progress(t: float, duration: float) -> None:
-    """One updating line on a terminal; a line per 10 % in a log."""
-    percent = 100 * t / duration
-    if sys.stderr.isatty():
-        sys.stderr.write(f"\r  t = {t:7.2f} / {duration:.2f} s ({percent:3.0f} %)")
-    elif round(percent) % 10 == 0 and round(percent) > 0:
-        sys.stderr.write(f"  t = {t:7.2f} / {duration:.2f} s ({percent:3.0f} %)\n")
-    sys.stderr.flush()
+def _progress(args: argparse.Namespace, label: str, total: float, unit: str = "s", initial: float = 0.0):
+    """A Progress (a bar on a terminal, a line per tenth in a log), silent with --quiet."""
+    from formation_mj.outputs.progress import Progress
+
+    return Progress(label, total, unit, enabled=not getattr(args, "quiet", False), initial=initial)
 
 
 def _num(value: float | None, fmt: str, unit: str = "", missing: str = "n/a") -> str:
@@ -56,9 +53,21 @@ def _output_folder(path: Path) -> Path:
     return output.writable_folder(path)
 
 
+def _figures(args: argparse.Namespace):
+    from formation_mj.outputs.plots import FigureOptions
+
+    return FigureOptions(format=getattr(args, "format", "png"), titles=not getattr(args, "no_title", False))
+
+
 def _write_run(result: simulation.RunResult, out: Path, args: argparse.Namespace) -> dict:
     """summary.json, scene.toml (and its files), trajectory.npz and the figures of one run."""
-    return write_run(result, out, command=args.command_line)
+    return write_run(result, out, command=args.command_line, figures=_figures(args))
+
+
+def _say(args: argparse.Namespace, message: str) -> None:
+    """A note on stderr, unless --quiet."""
+    if not getattr(args, "quiet", False):
+        print(message, file=sys.stderr)
 
 
 def _law(summary: dict) -> str:
@@ -89,11 +98,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scene = load_scene(scene_path(args.scene), tuple(args.set), force=args.force)
     if args.video:
         _video_options(args)  # refused before the run, not after it
+    _figures(args)
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-{args.plant}")
-    print(f"running {scene.path} on the {args.plant} plant for {scene.simulation.duration:g} s", file=sys.stderr)
-    result = simulation.run(scene, args.plant, progress=None if args.quiet else _progress)
-    if not args.quiet and sys.stderr.isatty():
-        sys.stderr.write("\n")
+    _say(args, f"running {scene.path} on the {args.plant} plant for {scene.simulation.duration:g} s")
+    with _progress(args, "run", scene.simulation.duration) as progress:
+        result = simulation.run(scene, args.plant, progress=progress)
     try:
         summary = _write_run(result, out, args)
     except OutputError as exc:
@@ -103,10 +112,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         _write_run(result, spare, args)
         print(f"formation-mj: error: {_one_line(exc)}; the results were written to {spare} instead", file=sys.stderr)
         return 4
-    print(f"wrote {out}/summary.json, scene.toml, trajectory.npz, paths.png, errors.png")
-    print(_report(summary))
+    ext = _figures(args).format
+    _say(args, f"wrote {out}/summary.json, scene.toml, trajectory.npz, paths.{ext}, errors.{ext}, error_norm.{ext}, "
+               f"inputs.{ext}")
     if args.video:
         _render(scene, result.trajectory, out / "video.mp4", args)
+    print(_report(summary))
     if result.diverged:
         print(f"formation-mj: run diverged: {result.reason} (results so far written to {out})", file=sys.stderr)
         return 1
@@ -130,9 +141,10 @@ def _render(scene, trajectory, path: Path, args: argparse.Namespace) -> None:
 
     options = _video_options(args)
     start = time.perf_counter()
-    frames = render_video(scene, trajectory, path, options, progress=None if args.quiet else _progress)
+    with _progress(args, "render", float(trajectory.time[-1])) as progress:
+        frames = render_video(scene, trajectory, path, options, progress=progress)
     wall = time.perf_counter() - start
-    print(f"wrote {path}: {frames} frames at {options.fps:g} frames/s, {options.width}x{options.height}, "
+    (print if args.command == "render" else lambda m: _say(args, m))(f"wrote {path}: {frames} frames at {options.fps:g} frames/s, {options.width}x{options.height}, "
           f"{args.camera} camera ({frames / wall:.1f} frames/s rendered and encoded)")
 
 
@@ -172,7 +184,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_campaign(args: argparse.Namespace) -> int:
     from formation_mj.campaigns.campaign import load_campaign
     from formation_mj.campaigns.report import write_report
-    from formation_mj.campaigns.runner import CampaignInterrupted, run_campaign
+    from formation_mj.campaigns.runner import CampaignInterrupted, CampaignProgress, run_campaign
 
     campaign = load_campaign(args.campaign, force=args.force)
     if args.workers < 1:
@@ -180,7 +192,8 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"campaign-{campaign.name}")
     identity = campaign.identity()
     meta = {"campaign": campaign.name, "campaign_file": str(Path(campaign.path).resolve()), "runs": len(campaign),
-            "plant": campaign.plant, "report_x": campaign.report_x, "parameters": list(campaign.parameter_names),
+            "plant": campaign.plant, "report_x": campaign.report_x, "report_x_label": campaign.x_label(),
+            "parameters": list(campaign.parameter_names),
             "identity": identity}
     with _campaign_lock(out):
         meta_path = out / "campaign.json"
@@ -196,10 +209,10 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
             shutil.rmtree(out / "records", ignore_errors=True)
         output.write_json(meta_path, meta)
         where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.workers} local worker(s)"
-        print(f"campaign {campaign.name}: {len(campaign)} runs on the {campaign.plant} plant, {where}", file=sys.stderr)
+        _say(args, f"campaign {campaign.name}: {len(campaign)} runs on the {campaign.plant} plant, {where}")
         try:
             records = run_campaign(campaign, out, workers=args.workers, scheduler=args.scheduler,
-                                   progress=None if args.quiet else _campaign_progress)
+                                   progress=CampaignProgress(enabled=not args.quiet))
         except RuntimeError as exc:
             raise SceneError(str(exc)) from None
         except (KeyboardInterrupt, CampaignInterrupted) as exc:
@@ -208,7 +221,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
             print(f"formation-mj: campaign stopped by {name}: {recorded} of {len(campaign)} runs recorded in "
                   f"{out}; the same command resumes it", file=sys.stderr)
             return 143 if name == "SIGTERM" else 130
-    files = write_report(records, out, x=campaign.report_x)
+    files = write_report(records, out, x=campaign.report_x, x_label=campaign.x_label(), figures=_figures(args))
     counts = {status: sum(r["status"] == status for r in records.values()) for status in ("ok", "diverged", "error")}
     print(f"{len(records)} runs recorded in {out}/records ({counts['ok']} ok, {counts['diverged']} diverged, "
           f"{counts['error']} failed); wrote {', '.join(f.name for f in files)}")
@@ -242,12 +255,6 @@ def _campaign_lock(out: Path):
         yield
 
 
-def _campaign_progress(done, total, started, already):
-    from formation_mj.campaigns.runner import _progress
-
-    _progress(done, total, started, already)
-
-
 def _cmd_report(args: argparse.Namespace) -> int:
     from formation_mj.campaigns.report import write_report
     from formation_mj.campaigns.runner import read_records
@@ -263,7 +270,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     records = read_records(out, damaged)
     for path in damaged:
         print(f"formation-mj: warning: {path} is damaged and left out of the report", file=sys.stderr)
-    files = write_report(records, out, x=meta.get("report_x"))
+    files = write_report(records, out, x=meta.get("report_x"), x_label=meta.get("report_x_label"), figures=_figures(args))
     print(f"{len(records)} of {meta['runs']} runs recorded; wrote {', '.join(f.name for f in files)}")
     return 0
 
@@ -273,18 +280,33 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
     scene = load_scene(scene_path(args.scene), tuple(args.set), force=args.force)
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-validation")
-    print(f"validating {scene.path} on {', '.join(validation.VALIDATED_PLANTS)}", file=sys.stderr)
-    results, report = validation.validate(scene)
+    _figures(args)
+    _say(args, f"validating {scene.path} on {', '.join(validation.VALIDATED_PLANTS)}")
+    bars: dict = {}
+
+    def progress(plant: str, t: float, duration: float) -> None:
+        if plant not in bars:
+            for bar in bars.values():
+                bar.close()
+            bars[plant] = _progress(args, plant, duration)
+        bars[plant](t)
+
+    try:
+        results, report = validation.validate(scene, progress=progress)
+    finally:
+        for bar in bars.values():
+            bar.close()
     for plant, result in results.items():
-        print(_report(_write_run(result, _output_folder(out / plant), args)))
+        _say(args, _report(_write_run(result, _output_folder(out / plant), args)))
     output.write_json(out / "validation.json", report)
-    plots.plot_overlay({p: r.trajectory for p, r in results.items()}, out / "paths_overlay.png",
-                       title=f"{scene.name}: paths on each plant")
+    figures = _figures(args)
+    plots.plot_overlay({p: r.trajectory for p, r in results.items()}, figures.path(out, "paths_overlay"),
+                       title=f"{scene.name}: paths on each plant", options=figures)
     for pair in report["pairs"]:
-        print(f"{pair['a']} vs {pair['b']}: max position deviation {pair['max_position_deviation_m']:.3e} m, "
+        _say(args, f"{pair['a']} vs {pair['b']}: max position deviation {pair['max_position_deviation_m']:.3e} m, "
               f"rms {pair['rms_position_deviation_m']:.3e} m, max heading deviation {pair['max_heading_deviation_rad']:.3e} rad, "
               f"settle-time difference {_num(pair['settle_time_difference_s'], '.2f', ' s')}")
-    print(f"wrote {out}/validation.json, paths_overlay.png and one folder per plant")
+    print(f"wrote {out}/validation.json, paths_overlay.{figures.format} and one folder per plant")
     return 1 if any(r.diverged for r in results.values()) else 0
 
 
@@ -293,7 +315,10 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     from formation_mj.plants.spec import plant_spec
 
     scene = load_scene(scene_path(args.scene), tuple(args.set), force=args.force)
-    result = fluid.calibrate(plant_spec(scene))
+    spec = plant_spec(scene)
+    _say(args, f"calibrating mujoco-fluid's drag on {len({h.type_name for h in spec.hulls})} hull type(s) of {scene.path}")
+    with _progress(args, "calibrate", 1.0, "fits") as progress:
+        result = fluid.calibrate(spec, progress=progress)
     speeds = scene.mujoco.calibration_speeds
     print(f"fluid calibration of {scene.path} over |vx| <= {speeds[0]} m/s, |vy| <= {speeds[1]} m/s, "
           f"|omega| <= {speeds[2]} rad/s (density {scene.mujoco.fluid_density} kg/m^3)")
@@ -370,7 +395,16 @@ def _scene_command(sub, name: str, help: str, default_out: str | None) -> argpar
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene key, e.g. --set controller.epsilon=0 (a TOML literal)")
     parser.add_argument("--force", action="store_true", help="lift the size limits (README, 'Scene files')")
+    parser.add_argument("--quiet", action="store_true", help="print only errors and the final line")
     return parser
+
+
+def _figure_arguments(parser: argparse.ArgumentParser) -> None:
+    from formation_mj.outputs.plots import FORMATS
+
+    group = parser.add_argument_group("figures")
+    group.add_argument("--format", choices=FORMATS, default="png", help="file format of every figure (default png)")
+    group.add_argument("--no-title", action="store_true", help="no titles on the figures (a paper sets its own captions)")
 
 
 def _cmd_scenes(args: argparse.Namespace) -> int:
@@ -411,14 +445,14 @@ def build_parser() -> argparse.ArgumentParser:
     run = _scene_command(sub, "run", "run one scene and write summary, trajectory and figures", "runs/SCENE-PLANT")
     run.add_argument("--plant", choices=simulation.PLANTS, default="mujoco", help="which plant to simulate (default: mujoco)")
     run.add_argument("--fallback-out", help="where to write the results if --out fails after the run (exit code 4)")
-    run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--video", action="store_true", help="also write DIR/video.mp4 (headless, EGL)")
+    _figure_arguments(run)
     _video_arguments(run)
     run.set_defaults(func=_cmd_run)
     ren = sub.add_parser("render", help="render DIR/video.mp4 from a finished run's trajectory")
     ren.add_argument("run", help="a run folder (with summary.json and trajectory.npz)")
     ren.add_argument("--out", help="video file (default: RUN/video.mp4)")
-    ren.add_argument("--quiet", action="store_true", help="no progress line")
+    ren.add_argument("--quiet", action="store_true", help="print only errors and the final line")
     _video_arguments(ren)
     ren.set_defaults(func=_cmd_render)
     camp = sub.add_parser("campaign", help="run a campaign of disturbed runs (resumes where it stopped)")
@@ -426,15 +460,18 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument("--out", help="output folder (default: runs/campaign-NAME)")
     camp.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     camp.add_argument("--scheduler", help="Dask scheduler address, or 'local' for a Dask LocalCluster of --workers")
-    camp.add_argument("--quiet", action="store_true", help="no progress bar")
+    camp.add_argument("--quiet", action="store_true", help="print only errors and the final line")
+    _figure_arguments(camp)
     camp.add_argument("--force", action="store_true", help="lift the size limits (README, 'Scene files')")
     camp.add_argument("--fresh", action="store_true",
                       help="discard the records of another (or an edited) campaign in --out instead of refusing")
     camp.set_defaults(func=_cmd_campaign)
     rep = sub.add_parser("report", help="rebuild a campaign's results.csv and plots from its records")
     rep.add_argument("dir", help="the campaign's output folder")
+    _figure_arguments(rep)
     rep.set_defaults(func=_cmd_report)
     val = _scene_command(sub, "validate", "run model, mujoco and mujoco-fluid and compare them", "runs/SCENE-validation")
+    _figure_arguments(val)
     val.set_defaults(func=_cmd_validate)
     cal = _scene_command(sub, "calibrate", "fit mujoco-fluid's drag to the paper's damping and print the residuals",
                          None)

@@ -272,6 +272,8 @@ def run(
     wall = clock.perf_counter() - start
     setup = start - setup
     kept = k + 1 if not diverged else max(k, 1)
+    if progress is not None:  # where it ended: the whole run, or where it stopped
+        progress((kept - 1) * sim.control_period, sim.duration)
     rec = {key: value[:kept] for key, value in rec.items()}
     poses = rec.pop("poses")
     slot = slots(scene, poses)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from formation_mj import simulation
@@ -38,9 +40,13 @@ def compare(a: RunResult, b: RunResult) -> dict:
     }
 
 
-def validate(scene: Scene, plants: tuple[str, ...] = VALIDATED_PLANTS) -> tuple[dict[str, RunResult], dict]:
+def validate(scene: Scene, plants: tuple[str, ...] = VALIDATED_PLANTS, *,
+             progress: Callable[[str, float, float], None] | None = None) -> tuple[dict[str, RunResult], dict]:
     """Run the scene on every plant and compare each pair (MuJoCo plants first)."""
-    results = {plant: simulation.run(scene, plant) for plant in plants}
+    def reporter(plant):
+        return None if progress is None else (lambda t, duration: progress(plant, t, duration))
+
+    results = {plant: simulation.run(scene, plant, progress=reporter(plant)) for plant in plants}
     pairs = [compare(results[a], results[b]) for a, b in PAIRS if a in results and b in results]
     report = {
         "scene": scene.name,

@@ -92,6 +92,21 @@ class Campaign:
     ultimate_window: float  # fraction of the run at its end
     report_x: str | None  # parameter on the x axis of the report plots
     force: bool = False  # lift the size limits (MAX_RUNS, the trajectory memory of each run)
+    report_x_label: str | None = None  # the report's x axis label with its unit ([report] x_label)
+
+    def x_label(self, name: str | None = None) -> str | None:
+        """The label of parameter ``name`` (default the report's x) with its unit: [report]
+        x_label, else the unit its scene key ends in."""
+        from formation_mj.campaigns.report import axis_label
+
+        name = name or self.report_x
+        if name is None:
+            return None
+        if name == self.report_x and self.report_x_label:
+            return self.report_x_label
+        keys = next((a.keys for a in self.grid if a.name == name), None) or tuple(a.key for a in self.sampled
+                                                                                  if a.name == name)
+        return axis_label(name, keys)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -267,6 +282,7 @@ def load_campaign(path: str | Path, *, force: bool = False) -> Campaign:
         raise top.error("samples is only meaningful with [[sample]] axes", "samples")
     report = top.table("report", required=False)
     report_x = report.get("x", "str", None)
+    report_x_label = report.get("x_label", "str", None)
     report.finish()
     top.finish()
     names = [a.name for a in grid] + [a.name for a in sampled]
@@ -283,7 +299,7 @@ def load_campaign(path: str | Path, *, force: bool = False) -> Campaign:
         raise top.error(f"{runs} runs (grid points x replicates x samples) is more than {MAX_RUNS}; "
                         "split the campaign, or --force", "grid" if grid else "replicates")
     campaign = Campaign(file, name, base, base_data, plant, fixed, tuple(grid), tuple(sampled),
-                        samples, replicates, seed, window, report_x, force)
+                        samples, replicates, seed, window, report_x, force, report_x_label)
     for index in _validation_indices(campaign):
         try:
             campaign.scene(campaign.run(index))

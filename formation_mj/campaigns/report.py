@@ -14,9 +14,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from formation_mj.outputs.output import atomic_write_bytes  # noqa: E402
-from formation_mj.outputs.plots import vessel_colours  # noqa: E402
+from formation_mj.outputs.plots import FigureOptions, save, vessel_colours  # noqa: E402
 
-__all__ = ["write_report", "group_table", "FOLLOWER_METRICS"]
+__all__ = ["write_report", "group_table", "axis_label", "FOLLOWER_METRICS"]
 
 FOLLOWER_METRICS = ("settle_time_s", "final_position_error_m", "ultimate_bound_m", "peak_abs_tau1", "peak_abs_tau2",
                     "peak_applied_abs_tau1", "peak_applied_abs_tau2", "saturated_s")
@@ -107,9 +107,30 @@ def _categorical(records) -> list[str]:
     return [n for n in names if all(isinstance(r["parameters"].get(n), str) for r in records.values())]
 
 
-def write_report(records: dict[int, dict], out: Path, *, x: str | None = None) -> list[Path]:
+def axis_label(name: str, keys: tuple[str, ...] = ()) -> str:
+    """An axis label with a unit: the parameter's name and the unit its scene key ends in
+    (``_s``, ``_m``, ``_m_s``, ``_deg``, ...), ``steps`` or ``probability`` where the key says so."""
+    for key in keys:
+        last = key.split(".")[-1]
+        for suffix, unit in UNITS:
+            if last.endswith(suffix):
+                return f"{name} ({unit})"
+    return name
+
+
+UNITS = (("_m_s", "m/s"), ("_rad_s", "rad/s"), ("_deg_s", "deg/s"), ("_m", "m"), ("_s", "s"), ("_deg", "deg"),
+         ("_n", "N"), ("_nm", "N m"), ("_steps", "control periods"), ("_probability", "probability"),
+         ("plant_scale.m11", "x nominal"), ("plant_scale.m22", "x nominal"), ("plant_scale.m33", "x nominal"),
+         ("plant_scale.d11", "x nominal"), ("plant_scale.d22", "x nominal"), ("plant_scale.d33", "x nominal"),
+         ("bound", "m/s^2 or rad/s^2"))
+
+
+def write_report(records: dict[int, dict], out: Path, *, x: str | None = None, x_label: str | None = None,
+                 figures: FigureOptions = FigureOptions()) -> list[Path]:
     """Write results.csv, a table by each categorical parameter (``by_<name>.csv`` and
-    ``.md``) and the plots into ``out``; returns the files written."""
+    ``.md``) and the figures into ``out``; returns the files written.
+
+    ``x_label``: the x axis' label with its unit (default: the parameter's name)."""
     header, rows = _rows(records)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -131,47 +152,50 @@ def write_report(records: dict[int, dict], out: Path, *, x: str | None = None) -
     if not ok:
         return written
     followers = list(next(iter(ok.values()))["summary"]["followers"])
-    names = list(next(iter(ok.values()))["summary"]["followers"])
-    colours = vessel_colours(len(names) + 1)[1:]
+    colours = vessel_colours(len(followers) + 1)[1:]
     params = list(next(iter(records.values()))["parameters"])
     x = x or next((p for p in params if _numeric(records, p) and p != "replicate"), None)
+    groups = [g for g in _categorical(ok) if g != x][:1]  # one line per law (or other category) where there is one
     if x is not None and _numeric(ok, x):
-        for metric, label, filename in (("ultimate_bound_m", "ultimate bound of the formation error (m)", "ultimate_bound.png"),
-                                        ("peak_abs_tau2", "peak |tau2| (rad/s^2)", "peak_inputs.png")):
-            fig, ax = plt.subplots(figsize=(7, 4.5), dpi=150)
-            for f, colour in zip(followers, colours):
-                xs = np.array([r["parameters"][x] for r in ok.values()], float)
-                ys = np.array([r["summary"]["followers"][f][metric] or np.nan for r in ok.values()], float)
-                ax.scatter(xs, ys, s=14, color=colour, alpha=0.6, label=f)
+        for metric, label, stem in (("ultimate_bound_m", "ultimate bound of |p - p_bar| (m)", "ultimate_bound"),
+                                    ("peak_abs_tau2", "peak |$\\tau_2$| (rad/s$^2$)", "peak_inputs")):
+            fig, ax = plt.subplots(figsize=(8, 4.5))
+            series = _series(ok, followers, groups[0] if groups else None)
+            styles = ["-", "--", ":", "-."]
+            for (name, members), colour_index in zip(series.items(), range(len(series))):
+                xs = np.array([r["parameters"][x] for r in members], float)
+                worst = np.array([max((r["summary"]["followers"][f][metric] or np.nan) for f in followers)
+                                  for r in members], float)
                 levels = np.unique(xs)
-                ax.plot(levels, [np.nanmean(ys[xs == v]) if np.any(np.isfinite(ys[xs == v])) else np.nan for v in levels],
-                        color=colour, lw=1.2)
-            ax.set_xlabel(x)
-            ax.set_ylabel(label)
+                stats = [_spread(worst[xs == v]) for v in levels]
+                colour = vessel_colours(len(series) + 1)[1 + colour_index] if groups else colours[0]
+                ax.fill_between(levels, [s[0] for s in stats], [s[2] for s in stats], color=colour, alpha=0.18, lw=0)
+                ax.plot(levels, [s[1] for s in stats], color=colour, lw=1.4, ls=styles[colour_index % 4],
+                        label=f"{name}: median, band min-max" if groups else "median over runs, band min-max")
+                ax.scatter(xs, worst, s=10, color=colour, alpha=0.5)
+            ax.set_xlabel(x_label or x)
+            ax.set_ylabel(label + "\nof the worst follower")
             ax.grid(True, lw=0.3)
-            ax.legend(fontsize=8)
-            ax.set_title(f"{label} against {x} (dots: runs, line: mean)", fontsize=10)
-            fig.tight_layout()
-            fig.savefig(out / filename, metadata={"Software": None})
-            plt.close(fig)
-            written.append(out / filename)
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=150)
+            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+            path = figures.path(out, stem)
+            by = f" by {groups[0]}" if groups else ""
+            save(fig, path, figures, title=f"{label.split(' (')[0]} against {x}{by} ({len(ok)} runs)")
+            written.append(path)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
     settle = [r["summary"]["formation_settle_time_s"] for r in ok.values()]
     finite = [s for s in settle if s is not None]
     if finite:
         ax.hist(finite, bins=min(30, max(5, len(finite) // 5)), color="tab:blue", alpha=0.8)
     ax.set_xlabel("formation settle time (s)")
     ax.set_ylabel("runs")
-    ax.set_title(f"settle times: {len(finite)} of {len(records)} runs settle "
-                 f"({len(records) - len(ok)} failed, {sum(s is None for s in settle)} never settle)", fontsize=10)
     ax.grid(True, lw=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "settle_times.png", metadata={"Software": None})
-    plt.close(fig)
-    written.append(out / "settle_times.png")
+    path = figures.path(out, "settle_times")
+    save(fig, path, figures, title=f"settle times: {len(finite)} of {len(records)} runs settle "
+         f"({len(records) - len(ok)} failed, {sum(s is None for s in settle)} never settle)")
+    written.append(path)
     positions = [p for p in params if isinstance(next(iter(records.values()))["parameters"][p], list)]
     if positions:
-        fig, ax = plt.subplots(figsize=(7, 6), dpi=150)
+        fig, ax = plt.subplots(figsize=(7, 6))
         for p, marker in zip(positions, "os^D"):
             for converged in (True, False):
                 found = [r["parameters"][p] for r in records.values()
@@ -185,10 +209,26 @@ def write_report(records: dict[int, dict], out: Path, *, x: str | None = None) -
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.grid(True, lw=0.3)
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, frameon=False)
-        ax.set_title("sampled initial positions: does the formation settle (0.05 m) by the end?", fontsize=10)
-        fig.tight_layout()
-        fig.savefig(out / "initial_conditions.png", metadata={"Software": None})
-        plt.close(fig)
-        written.append(out / "initial_conditions.png")
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, frameon=False)
+        path = figures.path(out, "initial_conditions")
+        save(fig, path, figures, title="sampled initial positions: does the formation settle (0.05 m) by the end?")
+        written.append(path)
     return written
+
+
+def _series(records: dict[int, dict], followers, group: str | None) -> dict[str, list[dict]]:
+    """Runs split by the categorical parameter ``group`` (all together if None)."""
+    if group is None:
+        return {"all": list(records.values())}
+    out: dict[str, list[dict]] = {}
+    for r in records.values():
+        out.setdefault(str(r["parameters"][group]), []).append(r)
+    return out
+
+
+def _spread(values: np.ndarray) -> tuple[float, float, float]:
+    """(min, median, max) of the finite values (NaN if none)."""
+    finite = values[np.isfinite(values)]
+    if not finite.size:
+        return (np.nan, np.nan, np.nan)
+    return float(finite.min()), float(np.median(finite)), float(finite.max())

@@ -27,8 +27,9 @@ import numpy as np
 
 from formation_mj.campaigns.campaign import Campaign
 from formation_mj.outputs.output import atomic_write_bytes
+from formation_mj.outputs.progress import Progress
 
-__all__ = ["execute", "run_campaign", "record_path", "read_records", "ultimate_bounds", "CampaignInterrupted"]
+__all__ = ["CampaignProgress", "execute", "run_campaign", "record_path", "read_records", "ultimate_bounds", "CampaignInterrupted"]
 
 
 def record_path(out: Path, index: int) -> Path:
@@ -95,15 +96,23 @@ def _write(out: Path, record: dict) -> None:
     atomic_write_bytes(record_path(out, record["index"]), (json.dumps(record, indent=1) + "\n").encode())
 
 
-def _progress(done: int, total: int, started: float, already: int) -> None:
-    elapsed = time.perf_counter() - started
-    fresh = done - already
-    eta = elapsed / fresh * (total - done) if fresh else float("nan")
-    bar = "#" * int(30 * done / total) + "." * (30 - int(30 * done / total))
-    end = "\n" if done == total or not sys.stderr.isatty() else ""
-    if sys.stderr.isatty() or done == total or done % max(1, total // 20) == 0:
-        sys.stderr.write(f"\r  [{bar}] {done}/{total} runs, {elapsed:.0f} s elapsed, ETA {eta:.0f} s{end}")
-        sys.stderr.flush()
+class CampaignProgress:
+    """A campaign's progress callback: a bar or log lines (``outputs.progress.Progress``)
+    counting runs, started at the runs already recorded."""
+
+    def __init__(self, enabled: bool = True):
+        self.enabled, self._progress = enabled, None
+
+    def __call__(self, done: int, total: int, started: float, already: int) -> None:
+        if self._progress is None:
+            self._progress = Progress("campaign", total, "runs", enabled=self.enabled, initial=already)
+        self._progress(done)
+        if done >= total:
+            self.close()
+
+    def close(self) -> None:
+        if self._progress is not None:
+            self._progress.close()
 
 
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
@@ -203,7 +212,7 @@ def _dask(campaign: Campaign, pending: list[int], workers: int, scheduler: str) 
 
 
 def run_campaign(campaign: Campaign, out: Path, *, workers: int = 1, scheduler: str | None = None,
-                 progress: Callable[[int, int, float, int], None] | None = _progress) -> dict[int, dict]:
+                 progress: Callable[[int, int, float, int], None] | None = None) -> dict[int, dict]:
     """Run every run not yet recorded in ``out``; returns all records by index.
 
     ``scheduler`` is a Dask scheduler address, or ``"local"`` for a Dask LocalCluster of

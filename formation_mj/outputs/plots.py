@@ -1,7 +1,9 @@
-"""The paper's figures from a trajectory: Fig. 2 (paths) and Fig. 3 (configuration errors)."""
+"""Figures of a run: the paper's Fig. 2 (paths) and Fig. 3 (errors), the inputs against
+their limits, and the formation-error norm; in PNG, PDF or SVG."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import matplotlib
@@ -15,7 +17,39 @@ from formation_mj.control.topology import Topology  # noqa: E402
 from formation_mj.outputs.metrics import MANY_FOLLOWERS  # noqa: E402
 from formation_mj.simulation import Trajectory  # noqa: E402
 
-__all__ = ["plot_paths", "plot_errors", "plot_overlay", "vessel_colours"]
+__all__ = ["FigureOptions", "FORMATS", "plot_paths", "plot_errors", "plot_inputs", "plot_error_norm", "plot_overlay",
+           "vessel_colours", "save"]
+
+FORMATS = ("png", "pdf", "svg")
+
+
+@dataclasses.dataclass(frozen=True)
+class FigureOptions:
+    """How figures are written: file format, titles on or off, raster resolution."""
+
+    format: str = "png"  # one of FORMATS (pdf and svg are vector: the dpi only sizes raster parts)
+    titles: bool = True  # a paper sets its own captions: False leaves the axes untitled
+    dpi: int = 200  # dots per inch of PNGs
+
+    def __post_init__(self) -> None:
+        if self.format not in FORMATS:
+            raise ValueError(f"figure format must be one of {', '.join(FORMATS)}, got {self.format!r}")
+        if not (isinstance(self.dpi, int) and 50 <= self.dpi <= 1200):
+            raise ValueError(f"dpi must be an integer between 50 and 1200, got {self.dpi!r}")
+
+    def path(self, folder: Path, stem: str) -> Path:
+        return folder / f"{stem}.{self.format}"
+
+
+def save(fig, path: Path, options: "FigureOptions", *, title: str = "", ax=None) -> None:
+    """Title (unless switched off), lay out, and write without a timestamp (reproducible files)."""
+    if options.titles and title:
+        (ax or fig.axes[0]).set_title(title, fontsize=10)
+    fig.tight_layout()
+    metadata = {"Software": None} if options.format == "png" else {"Creator": None} if options.format == "svg" else \
+        {"Creator": None, "Producer": None, "CreationDate": None}
+    fig.savefig(path, dpi=options.dpi, metadata=metadata)
+    plt.close(fig)
 
 HULL = np.array([[0.5, 0.0], [0.2, 0.18], [-0.5, 0.18], [-0.5, -0.18], [0.2, -0.18]])  # unit-length outline
 
@@ -32,23 +66,28 @@ def _hull(pose: np.ndarray, length: float) -> np.ndarray:
     return np.stack([pose[0] + c * pts[:, 0] - s * pts[:, 1], pose[1] + s * pts[:, 0] + c * pts[:, 1]], axis=1)
 
 
-def _finish_map(fig, ax, path: Path, title: str) -> None:
-    """Equal axes in metres, legend outside on the right, saved without a timestamp."""
+def _finish_map(fig, ax, path: Path, title: str, options: FigureOptions) -> None:
+    """Equal axes in metres, legend outside on the right."""
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, lw=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
-    ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    save(fig, path, options, title=title, ax=ax)
 
 
-def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: int = 6, title: str = "") -> None:
-    """Every vessel's path with the formation (hulls and links) at evenly spaced instants."""
-    fig, ax = plt.subplots(figsize=(8, 6), dpi=150)
+def _legend_outside(ax) -> None:
+    """A legend beside the axes, never over the data."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False, borderaxespad=0.0)
+
+
+def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: int = 6, title: str = "",
+               options: FigureOptions = FigureOptions()) -> None:
+    """Every vessel's path with the formation (hulls and links) at evenly spaced instants,
+    each snapshot labelled with its time at the formation's centre (between the paths)."""
+    fig, ax = plt.subplots(figsize=(8, 6))
     colours = vessel_colours(len(traj.names))
     xy = traj.poses[..., :2]
     span = max(np.ptp(xy[..., 0]), np.ptp(xy[..., 1]), 1.0)
@@ -65,8 +104,9 @@ def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: i
         for i in range(len(traj.names)):
             ax.add_patch(Polygon(_hull(traj.poses[k, i], length), closed=True, fc=colours[i], ec="k", lw=0.5, zorder=3))
         if not many:
-            ax.annotate(f"t = {traj.time[k]:.0f} s", tuple(xy[k, index[topology.leader]]),
-                        textcoords="offset points", xytext=(0, 8), ha="center", fontsize=7, color="0.3")
+            centre = np.nanmean(xy[k], axis=0)
+            ax.annotate(f"{traj.time[k]:.0f} s", tuple(centre), ha="center", va="center", fontsize=7, color="0.25",
+                        zorder=4, bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85})
     for i, name in enumerate(traj.names):
         role = "leader" if name == topology.leader else "follower"
         label = f"{name} ({role})" if not many or name == topology.leader else None
@@ -76,10 +116,10 @@ def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: i
     title = title or "Paths of the vessels in formation (hulls and links at equal intervals)"
     if many:  # too crowded to label each snapshot
         title += "\nhulls and links at t = " + ", ".join(f"{traj.time[k]:.0f}" for k in picks) + " s"
-    _finish_map(fig, ax, path, title)
+    _finish_map(fig, ax, path, title, options)
 
 
-def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
+def plot_errors(traj: Trajectory, path: Path, *, title: str = "", options: FigureOptions = FigureOptions()) -> None:
     """Each follower's errors x - x_bar, y - y_bar from its slot (8), and theta - theta_bar
     where the law has a reference heading (the paper's), over time."""
     rows = [traj.position_errors[..., 0], traj.position_errors[..., 1]]
@@ -87,7 +127,7 @@ def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
     if traj.errors is not None:
         rows.append(traj.errors[..., 2])
         labels.append("$\\theta_i - \\bar{\\theta}_i$ (rad)")
-    fig, axes = plt.subplots(len(rows), 1, figsize=(7, 2 * len(rows)), dpi=150, sharex=True)
+    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2 * len(rows)), sharex=True)
     colours = vessel_colours(len(traj.names))
     many = len(traj.followers) > MANY_FOLLOWERS  # thinner lines and an envelope
     for values, label, ax in zip(rows, labels, axes):
@@ -101,17 +141,69 @@ def plot_errors(traj: Trajectory, path: Path, *, title: str = "") -> None:
         ax.axhline(0.0, color="0.5", lw=0.5)
         ax.set_ylabel(label)
         ax.grid(True, lw=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
+    _legend_outside(axes[0])
     axes[-1].set_xlabel("t (s)")
-    axes[0].set_title(title or "Errors of the followers from their slots", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    save(fig, path, options, title=title or "Errors of the followers from their slots", ax=axes[0])
 
 
-def plot_overlay(trajectories: dict[str, Trajectory], path: Path, *, title: str = "") -> None:
+def plot_inputs(traj: Trajectory, m11: np.ndarray, m33: np.ndarray, limits: np.ndarray, path: Path, *,
+                title: str = "", options: FigureOptions = FigureOptions()) -> None:
+    """Each vessel's held inputs: tau1 and tau2 as commanded (scaled), and the surge force
+    m11 tau1 and yaw moment m33 tau2 as applied (clipped to the actuator limits, drawn
+    dashed where finite). ``m11``, ``m33``: (N,) nominal inertias; ``limits``: (N, 2)
+    limits on |tau1|, |tau2|."""
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    colours = vessel_colours(len(traj.names))
+    many = len(traj.names) > MANY_FOLLOWERS + 1
+    t, u = traj.time, traj.inputs
+    applied = np.clip(u, -limits, limits)
+    rows = [(u[..., 0], 1.0, limits[:, 0], "$\\tau_1$ commanded (m/s$^2$)"),
+            (u[..., 1], 1.0, limits[:, 1], "$\\tau_2$ commanded (rad/s$^2$)"),
+            (applied[..., 0], m11, limits[:, 0], "surge force applied (N)"),
+            (applied[..., 1], m33, limits[:, 1], "yaw moment applied (N m)")]
+    for ax, (values, scale, limit, label) in zip(axes, rows):
+        for i, name in enumerate(traj.names):
+            k = scale if np.isscalar(scale) else scale[i]
+            ax.plot(t, k * values[:, i], color=colours[i], lw=0.5 if many else 1.0, label=None if many else name)
+            bound = k * limit[i]
+            if np.isfinite(bound):
+                ax.axhline(bound, color=colours[i], lw=0.8, ls="--")
+                ax.axhline(-bound, color=colours[i], lw=0.8, ls="--")
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(True, lw=0.3)
+    if np.isfinite(limits).any():
+        axes[0].plot([], [], color="0.4", ls="--", lw=0.8, label="actuator limit")
+    _legend_outside(axes[0])
+    axes[-1].set_xlabel("t (s)")
+    save(fig, path, options, title=title or "Inputs: commanded and applied", ax=axes[0])
+
+
+def plot_error_norm(traj: Trajectory, threshold: float, path: Path, *, title: str = "",
+                    options: FigureOptions = FigureOptions()) -> None:
+    """Each follower's formation error ||p_i - p_bar_i|| on a log scale, with the settle
+    threshold."""
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    colours = vessel_colours(len(traj.names))
+    many = len(traj.followers) > MANY_FOLLOWERS
+    floor = 1e-9  # m: exact zeros are drawn at the floor of the log axis
+    for i, name in enumerate(traj.followers):
+        ax.semilogy(traj.time, np.maximum(traj.formation_error[:, i], floor), color=colours[traj.names.index(name)],
+                    lw=0.5 if many else 1.2, alpha=0.5 if many else 1.0, label=None if many else name)
+    if many:
+        ax.semilogy(traj.time, np.maximum(np.nanmax(traj.formation_error, axis=1), floor), color="k", lw=1.0,
+                    label=f"max over {len(traj.followers)} followers")
+    ax.axhline(threshold, color="0.3", ls="--", lw=0.8, label=f"settle threshold {threshold:g} m")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("$\\|p_i - \\bar{p}_i\\|$ (m)")
+    ax.grid(True, which="both", lw=0.3)
+    _legend_outside(ax)
+    save(fig, path, options, title=title or "Formation error of each follower")
+
+
+def plot_overlay(trajectories: dict[str, Trajectory], path: Path, *, title: str = "",
+                 options: FigureOptions = FigureOptions()) -> None:
     """The paths of one scene on several plants: one colour per vessel, one line style per plant."""
-    fig, ax = plt.subplots(figsize=(8, 6), dpi=150)
+    fig, ax = plt.subplots(figsize=(8, 6))
     styles = ["-", "--", ":", "-."]
     first = next(iter(trajectories.values()))
     colours = vessel_colours(len(first.names))
@@ -119,4 +211,4 @@ def plot_overlay(trajectories: dict[str, Trajectory], path: Path, *, title: str 
         for i, name in enumerate(traj.names):
             ax.plot(traj.poses[:, i, 0], traj.poses[:, i, 1], ls=style, color=colours[i], lw=1.3,
                     label=f"{name}, {plant}")
-    _finish_map(fig, ax, path, title or "Paths on each plant (lines of identical runs coincide)")
+    _finish_map(fig, ax, path, title or "Paths on each plant (lines of identical runs coincide)", options)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from formation_mj.errors import OutputError
 from formation_mj.outputs import metrics, output, plots
 from formation_mj.outputs.provenance import SCENE_COPY, provenance, write_scene_copy
@@ -11,11 +13,11 @@ from formation_mj.simulation import RunResult
 
 __all__ = ["write_run", "FILES"]
 
-FILES = ("summary.json", "scene.toml", "trajectory.npz", "paths.png", "errors.png")
+FILES = ("summary.json", "scene.toml", "trajectory.npz", "paths", "errors", "error_norm", "inputs")  # figures: + format
 
 
 def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_options=None,
-              command: list[str] | None = None) -> dict:
+              command: list[str] | None = None, figures: plots.FigureOptions = plots.FigureOptions()) -> dict:
     """Write a run's files into ``out`` (created) and return its summary.
 
     Args:
@@ -24,6 +26,7 @@ def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_
         video: also render ``video.mp4`` (headless; ``video_options``: a
             ``formation_mj.outputs.video.VideoOptions``, default options if None).
         command: the command line recorded in the provenance (default ``sys.argv``).
+        figures: format and titles of paths, errors, error_norm and inputs.
 
     The folder is self-contained: ``scene.toml`` is the scene as it ran with its hull
     files (and a law file) copied beside it, and ``summary.json`` records the provenance
@@ -42,10 +45,17 @@ def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_
     output.write_npz(out / "trajectory.npz", result.trajectory.arrays())
     write_scene_copy(scene, out)
     law = "" if result.law == "paper" else f", law {result.law}"
+    traj, f = result.trajectory, figures
+    models = scene.models
     try:
-        plots.plot_paths(result.trajectory, scene.topology, out / "paths.png",
-                         title=f"{scene.name}: paths ({plant} plant{law})")
-        plots.plot_errors(result.trajectory, out / "errors.png", title=f"{scene.name}: errors ({plant} plant{law})")
+        plots.plot_paths(traj, scene.topology, f.path(out, "paths"), title=f"{scene.name}: paths ({plant} plant{law})",
+                         options=f)
+        plots.plot_errors(traj, f.path(out, "errors"), title=f"{scene.name}: errors ({plant} plant{law})", options=f)
+        plots.plot_error_norm(traj, scene.simulation.settle_threshold, f.path(out, "error_norm"),
+                              title=f"{scene.name}: formation error ({plant} plant{law})", options=f)
+        plots.plot_inputs(traj, np.array([m.inertia.m11 for m in models]), np.array([m.inertia.m33 for m in models]),
+                          scene.input_limits, f.path(out, "inputs"), title=f"{scene.name}: inputs ({plant} plant{law})",
+                          options=f)
     except OSError as exc:
         raise OutputError(f"{out}: cannot write the figures: {exc.strerror or exc}") from None
     if video:

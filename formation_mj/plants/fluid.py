@@ -16,6 +16,7 @@ engine's model, not of a re-derivation. The residuals are reported per axis.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -102,12 +103,15 @@ class _Hull:
         return out
 
 
-def calibrate(plant: PlantSpec) -> FluidCalibration:
-    """Fit the viscosity and every vessel type's drag (one representative vessel per type)."""
+def calibrate(plant: PlantSpec, progress: Callable[[float], None] | None = None) -> FluidCalibration:
+    """Fit the viscosity and every vessel type's drag (one representative vessel per type);
+    ``progress(fraction)`` after each type's samples."""
     v = _samples(plant.calibration_speeds)
     types = list(dict.fromkeys(hull.type_name for hull in plant.hulls))
     blocks: list[tuple[str, np.ndarray, np.ndarray]] = []
     for t, type_name in enumerate(types):
+        if progress is not None and t:
+            progress(t / len(types))
         i = next(k for k, hull in enumerate(plant.hulls) if hull.type_name == type_name)
         target = _paper_damping(plant.hulls[i].model, v)
         hull = _Hull(plant, i)  # one compilation per hull type, not the fleet once per basis force
@@ -135,4 +139,6 @@ def calibrate(plant: PlantSpec) -> FluidCalibration:
             max_abs_residual=np.max(np.abs(residual), axis=0),
             samples=len(v),
         )
+    if progress is not None:
+        progress(1.0)
     return FluidCalibration(float(x[0]), fits)
