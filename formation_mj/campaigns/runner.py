@@ -101,7 +101,8 @@ class CampaignProgress:
     counting runs, started at the runs already recorded."""
 
     def __init__(self, enabled: bool = True):
-        self.enabled, self._progress = enabled, None
+        self.enabled = enabled
+        self._progress: Progress | None = None
 
     def __call__(self, done: int, total: int, started: float, already: int) -> None:
         if self._progress is None:

@@ -157,13 +157,14 @@ def plot_inputs(traj: Trajectory, m11: np.ndarray, m33: np.ndarray, limits: np.n
     many = len(traj.names) > MANY_FOLLOWERS + 1
     t, u = traj.time, traj.inputs
     applied = np.clip(u, -limits, limits)
-    rows = [(u[..., 0], 1.0, limits[:, 0], "$\\tau_1$ commanded (m/s$^2$)"),
-            (u[..., 1], 1.0, limits[:, 1], "$\\tau_2$ commanded (rad/s$^2$)"),
+    ones = np.ones(len(traj.names))
+    rows = [(u[..., 0], ones, limits[:, 0], "$\\tau_1$ commanded (m/s$^2$)"),
+            (u[..., 1], ones, limits[:, 1], "$\\tau_2$ commanded (rad/s$^2$)"),
             (applied[..., 0], m11, limits[:, 0], "surge force applied (N)"),
             (applied[..., 1], m33, limits[:, 1], "yaw moment applied (N m)")]
     for ax, (values, scale, limit, label) in zip(axes, rows):
         for i, name in enumerate(traj.names):
-            k = scale if np.isscalar(scale) else scale[i]
+            k = float(scale[i])
             ax.plot(t, k * values[:, i], color=colours[i], lw=0.5 if many else 1.0, label=None if many else name)
             bound = k * limit[i]
             if np.isfinite(bound):
