@@ -366,7 +366,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
               f"--topology {spec.topology} --types {','.join(spec.types)} --spacing {spec.spacing} --branching {spec.branching} "
               f"--duration {spec.duration} --initial-error {spec.initial_error} --heading-error {spec.heading_error} "
               f"--yaw-law {spec.yaw_law} --seed {spec.seed}\n"
-              "Every key and its unit is documented in README.md (\"Scene files\").")
+              "Every key and its unit is documented in docs/scenes.md.")
     text = dumps(fleet_scene(spec, out.parent))
     output.atomic_write_bytes(out, ("\n".join(f"# {line}" for line in header.splitlines()) + "\n" + text).encode())
     scene = load_scene(out)  # what we wrote must load
@@ -394,7 +394,7 @@ def _scene_command(sub, name: str, help: str, default_out: str | None) -> argpar
     parser.add_argument("--out", help=f"output folder (default: {default_out})" if default_out else "also write its JSON here")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene key, e.g. --set controller.epsilon=0 (a TOML literal)")
-    parser.add_argument("--force", action="store_true", help="lift the size limits (README, 'Scene files')")
+    parser.add_argument("--force", action="store_true", help="lift the size limits (docs/scenes.md)")
     parser.add_argument("--quiet", action="store_true", help="print only errors and the final line")
     return parser
 
@@ -462,7 +462,7 @@ def build_parser() -> argparse.ArgumentParser:
     camp.add_argument("--scheduler", help="Dask scheduler address, or 'local' for a Dask LocalCluster of --workers")
     camp.add_argument("--quiet", action="store_true", help="print only errors and the final line")
     _figure_arguments(camp)
-    camp.add_argument("--force", action="store_true", help="lift the size limits (README, 'Scene files')")
+    camp.add_argument("--force", action="store_true", help="lift the size limits (docs/scenes.md)")
     camp.add_argument("--fresh", action="store_true",
                       help="discard the records of another (or an edited) campaign in --out instead of refusing")
     camp.set_defaults(func=_cmd_campaign)
@@ -490,7 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--initial-error", type=float, default=0.3, help="largest initial position error per axis, m")
     gen.add_argument("--heading-error", type=float, default=10.0, help="largest initial heading error, degrees")
     gen.add_argument("--yaw-law", choices=YAW_LAWS, default="backstepping",
-                     help="yaw law (default backstepping; README, \"The yaw law\")")
+                     help="yaw law (default backstepping; docs/yaw-law.md)")
     gen.add_argument("--seed", type=int, default=0, help="seeds the initial errors (default 0)")
     gen.add_argument("--out", required=True, help="scene file to write (TOML)")
     gen.set_defaults(func=_cmd_generate)

@@ -1,4 +1,4 @@
-"""The benchmark that picks the default yaw law (README, "The yaw law").
+"""The benchmark that picks the default yaw law (docs/yaw-law.md).
 
     python scripts/yaw_law_benchmark.py [--quick] [--starts N] [--seed S] [--workers W] [--json FILE]
 

@@ -443,7 +443,7 @@ def test_the_base_scene_seed_must_be_an_integer(tmp_path, seed):
 
 @pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl to make a certificate")
 def test_a_campaign_runs_on_a_tls_scheduler_with_certificates_from_the_environment(campaign_file, tmp_path):
-    """--scheduler tls://... with Dask's own TLS configuration (README, "Campaigns")."""
+    """--scheduler tls://... with Dask's own TLS configuration (docs/campaigns.md)."""
     from distributed import LocalCluster
     from distributed.security import Security
 

@@ -59,7 +59,7 @@ def test_reduced_error_dynamics_20_hold_by_finite_differences(disturbed_run, fol
 
 
 def test_reduced_error_dynamics_hold_for_unequal_lambdas(disturbed_run):
-    """lambda1 != lambda2: J Lambda != Lambda J, the general form (MATH-NOTES) is needed."""
+    """lambda1 != lambda2: J Lambda != Lambda J, the general form (docs/math-notes.md) is needed."""
     def edit(data):
         _disturbed(data)
         data["simulation"]["duration_s"] = 1.0

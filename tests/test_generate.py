@@ -94,7 +94,7 @@ def test_cli_writes_a_scene_that_loads_and_rejects_bad_options(tmp_path, capsys)
 @pytest.mark.skipif(not HAS_COMPILER, reason="a 100-vessel run needs the native engine")
 def test_the_shipped_100_vessel_wedge_forms_in_the_mujoco_plant():
     """scenes/fleet_wedge_100.toml (generate --vessels 100 --duration 100 --seed 1): all 99
-    followers reach their slots within seconds and stay there through the turn (README:
+    followers reach their slots within seconds and stay there through the turn (docs/findings.md:
     4.3 s, final errors 3e-8 m)."""
     scene = load_scene(ROOT / "scenes" / "fleet_wedge_100.toml")
     assert len(scene.names) == 100

@@ -1,4 +1,4 @@
-"""The package's layers: each folder imports only the folders below it (README, "Layout")."""
+"""The package's layers: each folder imports only the folders below it (docs/development.md, "Layout")."""
 
 import ast
 from pathlib import Path

@@ -205,7 +205,7 @@ def test_plant_outside_its_context_refuses_to_step():
 def test_mujoco_fluid_still_forms_the_triangle():
     """Physics the controller was not designed on (calibrated drag, MuJoCo's own added-mass
     terms, sway inertia m11): the run stays bounded and every follower ends within 0.5 m of
-    its slot, a quarter of the 2 m spacing (README, "mujoco-fluid", gives the numbers)."""
+    its slot, a quarter of the 2 m spacing (docs/physics.md, "mujoco-fluid", gives the numbers)."""
     result = simulation.run(paper_scene(), "mujoco-fluid")
     assert not result.diverged
     summary = metrics.summarize(result)

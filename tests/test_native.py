@@ -114,7 +114,7 @@ def test_native_loop_matches_the_python_loop(case):
 
 def test_native_literal_law_matches_until_z3_nears_zero():
     """1.4 s: at 1.43 s vessel 2 has z3 = 6e-4, where the literal law turns a 1e-16
-    difference into 6e-9 in tau2 (README, "The yaw law": it is ill-conditioned)."""
+    difference into 6e-9 in tau2 (docs/yaw-law.md: it is ill-conditioned)."""
     runs = _both(_law("literal"), duration=1.4)
     _assert_same(runs)
     assert np.abs(runs["native"].trajectory.inputs[:, 1:, 1]).max() > 10  # the 1/z3 term is exercised

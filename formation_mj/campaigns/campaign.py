@@ -1,6 +1,6 @@
 """Campaign files: a base scene, overrides, axes to sweep or sample, and replicates.
 
-A campaign is TOML (keys documented in README, "Campaigns"):
+A campaign is TOML (keys documented in docs/campaigns.md):
 
     name = "disturbance_sweep"
     base = "../paper_triangle.toml"     # relative to this file

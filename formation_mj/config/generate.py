@@ -4,7 +4,7 @@ Vessel types, gains and reference options come from the paper scene
 (``scenes/paper_triangle.toml``), so a generated fleet is the paper's controller on the
 paper's two hulls (alternating linear and nonlinear damping). Every vessel starts at the
 cruise speed of 0.3 m/s (a fleet under way: a follower whose neighbours start from rest
-sees reference yaw accelerations of order a_x a_y / sigma^2, README "Large fleets"); the
+sees reference yaw accelerations of order a_x a_y / sigma^2, docs/findings.md, "Large fleets"); the
 leader runs north, turns 90 degrees right and runs east.
 
 Formations give each vessel a slot in the world frame, leader at the origin, ``spacing``
@@ -18,7 +18,7 @@ paths). Offsets are the slot differences, consistent around every cycle by const
 Initial poses are the slots displaced by a seeded random error.
 
 The yaw law is the paper scene's default, ``"backstepping"``, unless ``yaw_law`` names
-another (``controller.YAW_LAWS``; the benchmark behind the choice: README, "The yaw law").
+another (``controller.YAW_LAWS``; the benchmark behind the choice: docs/yaw-law.md).
 """
 
 from __future__ import annotations

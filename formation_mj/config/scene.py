@@ -1,6 +1,6 @@
 """Scene files: TOML (read with the standard library) describing one formation run.
 
-Every key, its type and unit are listed in README.md ("Scene files"). Loading is strict:
+Every key, its type and unit are listed in docs/scenes.md. Loading is strict:
 an unknown key, a wrong type, a missing required key, a non-finite number, an unknown
 vessel or an invalid topology raises ``SceneError`` whose message names the file, the
 key and the problem on one line.

@@ -6,9 +6,9 @@ way to read its global position. The error coordinates are computed directly fro
 for a general diagonal Lambda (``J Lambda != Lambda J`` when lambda1 != lambda2), with
 ``g = J(theta) Lambda_xy (p_dot - p_bar_dot)`` taking the place of the paper's
 ``lambda1 [...]`` and ``lambda2 [...]`` brackets in (18) and (21). (21) is used with the
-derivatives ``vx_bar_dot``, ``vy_bar_dot`` (its typo, MATH-NOTES).
+derivatives ``vx_bar_dot``, ``vy_bar_dot`` (its typo, docs/math-notes.md).
 
-Yaw laws (``Gains.yaw_law``; README, "The yaw law"):
+Yaw laws (``Gains.yaw_law``; docs/yaw-law.md):
 
 ``"literal"``: (23) as printed, ``u2 = -k3 z3 - k2 z2 Psi / z3``. It divides by z3 and
 raises ``ControllerSingularity`` instead of producing inf/NaN when z3 == 0.

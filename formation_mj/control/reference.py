@@ -7,7 +7,7 @@ From these:
 * ``e_xy = p_i - p_bar_i = -sum_j w_ij (p_j - p_i + d_ij)`` (8), without global positions;
 * ``p_bar`` derivatives are the weighted broadcast velocity, acceleration and jerk;
 * ``theta_bar`` is the follower's own integrator state. With ``f_y^C = -eta*vx*omega``
-  (both paper models) (12) is algebraic in omega_bar (MATH-NOTES):
+  (both paper models) (12) is algebraic in omega_bar (docs/math-notes.md):
   ``omega_bar = (f_y^D(vy_bar) - a_y) / ((eta - 1) * vx_bar)``,
   ``vx_bar_dot = omega_bar*vy_bar + a_x``, ``vy_bar_dot = -omega_bar*vx_bar + a_y``,
   and ``omega_bar_dot`` is its exact time derivative (uses the broadcast jerk).
@@ -201,7 +201,7 @@ class ReferenceGenerator:
         self.heading += h * omega + 0.5 * h * h * omega_dot
 
     def _initial_heading(self, own, messages, velocity, acceleration) -> float:
-        """theta_bar(0): the paper leaves it open (MATH-NOTES); see ReferenceOptions."""
+        """theta_bar(0): the paper leaves it open (docs/math-notes.md); see ReferenceOptions."""
         choice = self.options.initial_heading
         if choice == "own":
             return own

@@ -37,7 +37,7 @@ def _peak(values: np.ndarray) -> float | None:
 
 
 def summarize(result: RunResult) -> dict:
-    """The ``summary.json`` contents of a run (see README, "Outputs")."""
+    """The ``summary.json`` contents of a run (see docs/scenes.md, "Outputs")."""
     scene, traj = result.scene, result.trajectory
     sim = scene.simulation
     # The last sample's input of a completed run is computed but never applied.
