@@ -13,6 +13,7 @@ import numpy as np
 
 from formation_mj.config.scene import Scene
 from formation_mj.control.controller import ControllerSingularity, PaperLaw, singularity_message
+from formation_mj.control.formation import link_offsets
 from formation_mj.control.interface import FollowerLaw, LawSpec, resolve_law
 from formation_mj.control.leader import LeaderAutopilot
 from formation_mj.control.network import NetworkController
@@ -54,6 +55,8 @@ class Trajectory:
             from the true positions (what the testbed sees, not what a noisy sensor says).
         formation_error: (K, F) ||p_i - p_bar_i||, m.
         saturated: (K, N) whether a commanded input exceeded its actuator limit.
+        nearest_distance: (K, N) each vessel's distance to its nearest other vessel,
+            between hull centres, m.
         extras: the law's own diagnostics (``FollowerLaw.EXTRAS``), each (K, F, ...). The
             paper's law records ``z`` (14), ``errors`` (q_i - q_bar_i), ``psi`` (21) and
             ``low_speed``; they are also the properties of the same names (None for
@@ -69,6 +72,7 @@ class Trajectory:
     slots: np.ndarray
     formation_error: np.ndarray
     saturated: np.ndarray
+    nearest_distance: np.ndarray | None = None  # (K, N) m, to the nearest other vessel (centres)
     extras: Mapping[str, np.ndarray] = dataclasses.field(default_factory=dict)
 
     @property
@@ -99,7 +103,7 @@ class Trajectory:
         """(K, F, 2) p_i - p_bar_i, m."""
         return self.poses[:, [self.names.index(name) for name in self.followers], :2] - self.slots
 
-    _ARRAYS = ("time", "poses", "velocities", "inputs", "slots", "formation_error", "saturated")
+    _ARRAYS = ("time", "poses", "velocities", "inputs", "slots", "formation_error", "saturated", "nearest_distance")
 
     @classmethod
     def from_arrays(cls, arrays) -> "Trajectory":
@@ -114,6 +118,8 @@ class Trajectory:
         for name in cls._ARRAYS:
             if name == "slots" and name not in keys:
                 fields[name] = np.asarray(arrays["references"])[..., :2]  # 0.1: p_bar was part of q_bar
+            elif name == "nearest_distance" and name not in keys:
+                fields[name] = nearest_distances(np.asarray(arrays["poses"]))
             else:
                 fields[name] = np.asarray(arrays[name])
         return cls(names=tuple(str(n) for n in arrays["names"]), followers=tuple(str(n) for n in arrays["followers"]),
@@ -121,7 +127,7 @@ class Trajectory:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The fields as arrays, names included (for ``trajectory.npz``); extras as ``extra_<name>``."""
-        out = {name: getattr(self, name) for name in self._ARRAYS}
+        out = {name: getattr(self, name) for name in self._ARRAYS if getattr(self, name) is not None}
         out.update({f"extra_{name}": value for name, value in self.extras.items()})
         out["names"] = np.array(self.names)
         out["followers"] = np.array(self.followers)
@@ -184,7 +190,7 @@ def network_controller(scene: Scene, spec: LawSpec | None = None) -> NetworkCont
     models = dict(zip(scene.names, scene.models))
     autopilot = LeaderAutopilot(models[scene.leader.vessel], scene.leader.schedule, scene.leader.autopilot_gain)
     return NetworkController(scene.names, scene.models, scene.topology, autopilot, follower_laws(scene, spec),
-                             scene.simulation.control_period, scene.network)
+                             scene.simulation.control_period, scene.network, scene.formation)
 
 
 def make_plant(scene: Scene, plant: str, engine: str = "auto") -> Plant:
@@ -202,15 +208,35 @@ def make_plant(scene: Scene, plant: str, engine: str = "auto") -> Plant:
 
 
 def slots(scene: Scene, poses: np.ndarray) -> np.ndarray:
-    """(K, F, 2) p_bar_i = p_i + sum_j w_ij (p_j - p_i + d_ij) of every follower (8), m."""
+    """(K, F, 2) p_bar_i = p_i + sum_j w_ij (p_j - p_i + d_ij) of every follower (8), m;
+    with a time-varying formation, d_ij(t) in the leader's true reference frame (its
+    scheduled heading), not the relayed one a follower may hold."""
     index = {name: i for i, name in enumerate(scene.names)}
     out = np.empty(poses.shape[:1] + (len(scene.topology.order), 2))
+    times = np.arange(len(poses)) * scene.simulation.control_period
+    offsets = None
+    if not scene.formation.constant:
+        leader = scene.names.index(scene.leader.vessel)
+        autopilot = LeaderAutopilot(scene.models[leader], scene.leader.schedule, scene.leader.autopilot_gain)
+        frames = [autopilot.frame(t, poses[0, leader, 2]) for t in times]
+        offsets = {name: np.array([link_offsets(scene.formation, scene.topology.neighbours(name), t, frame)[:, 0]
+                                   for t, frame in zip(times, frames)]) for name in scene.topology.order}
     for f, name in enumerate(scene.topology.order):
         i, links = index[name], scene.topology.neighbours(name)
         p_i = poses[:, i, :2]
-        out[:, f] = p_i + sum(link.weight * (poses[:, index[link.neighbour], :2] - p_i + np.asarray(link.offset))
-                              for link in links)
+        d = [np.asarray(link.offset) if offsets is None else offsets[name][:, n] for n, link in enumerate(links)]
+        out[:, f] = p_i + sum(link.weight * (poses[:, index[link.neighbour], :2] - p_i + d_n)
+                              for link, d_n in zip(links, d))
     return out
+
+
+def nearest_distances(poses: np.ndarray) -> np.ndarray:
+    """(K, N) each vessel's distance to its nearest other vessel, centre to centre, m."""
+    p = poses[..., :2]
+    gaps = np.linalg.norm(p[:, :, None] - p[:, None, :], axis=-1)
+    n = p.shape[1]
+    gaps[:, np.arange(n), np.arange(n)] = np.inf
+    return gaps.min(axis=2)
 
 
 def run(
@@ -264,7 +290,9 @@ def run(
         start = clock.perf_counter()
         forces = getattr(engine_plant, "engine", "python")
         note = getattr(engine_plant, "engine_note", "")
-        c_loop = forces == "native" and spec.factory is PaperLaw
+        c_loop = forces == "native" and spec.factory is PaperLaw and scene.formation.constant
+        if forces == "native" and spec.factory is PaperLaw and not scene.formation.constant:
+            note = "the compiled loop runs constant world-frame offsets only: this formation runs the Python loop"
         if c_loop:
             diverged, reason, k = _run_native(engine_plant, scene, rec, steps, sim, report_every, progress)
         else:
@@ -288,6 +316,7 @@ def run(
         slots=slot,
         formation_error=np.hypot(*np.moveaxis(poses[:, follower_index, :2] - slot, -1, 0)),
         saturated=np.any(np.abs(rec.pop("inputs")) > scene.input_limits, axis=-1),
+        nearest_distance=nearest_distances(poses),
         extras={key[len("extra_"):]: value for key, value in rec.items() if key.startswith("extra_")},
     )
     return RunResult(scene, plant, trajectory, wall, diverged, reason, forces, note, setup, spec.name,

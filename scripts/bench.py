@@ -191,7 +191,7 @@ def fleet_figures(quick: bool) -> dict:
 def campaign_figures(quick: bool) -> dict:
     from formation_mj.campaigns.campaign import load_campaign
     from formation_mj.campaigns.runner import run_campaign
-    from formation_mj.config.toml_writer import dumps
+    from tomli_w import dumps
 
     data = tomllib.loads(CAMPAIGN.read_text())
     data["base"] = str(SCENE)

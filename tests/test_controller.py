@@ -46,11 +46,12 @@ def test_translated_scene_gives_the_same_closed_loop_inputs():
 
 
 def test_controller_cannot_read_global_position():
-    """The step signature takes own heading and velocity, relative positions and messages only."""
+    """The step signature takes own heading and velocity, relative positions, messages and
+    the offsets of its own formation schedule only."""
     import inspect
 
     params = list(inspect.signature(FollowerController.step).parameters)
-    assert params == ["self", "heading", "v", "relative_positions", "messages"]
+    assert params == ["self", "heading", "v", "relative_positions", "messages", "offsets"]
 
 
 def _single(epsilon, ratio_bound=0.0, gain_bound=0.0, law="bounded"):

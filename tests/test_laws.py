@@ -68,10 +68,10 @@ def test_a_law_sees_only_what_a_decentralised_follower_knows():
     setup, obs = Spy.seen[-1]
     assert set(fm.Observation._fields) == {"time", "heading", "velocity", "relative_positions", "messages"}
     assert {f for f in fm.FollowerSetup.__dataclass_fields__} == {"name", "model", "links", "period",
-                                                                  "input_limits", "reference"}
+                                                                  "input_limits", "reference", "formation"}
     assert setup.name == "vessel2" and [link.neighbour for link in setup.links] == ["vessel0", "vessel1"]
     assert obs.relative_positions.shape == (2, 2) and len(obs.messages) == 2
-    assert {f for f in fm.Broadcast.__dataclass_fields__} == {"heading", "velocity", "acceleration", "jerk"}
+    assert {f for f in fm.Broadcast.__dataclass_fields__} == {"heading", "velocity", "acceleration", "jerk", "frame"}
 
 
 @pytest.mark.parametrize("law", ["paper", "cascade", "los"])

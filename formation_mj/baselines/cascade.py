@@ -74,7 +74,7 @@ class CascadeTracking(FollowerLaw):
 
     def step(self, obs: Observation) -> tuple[float, float]:
         g = self.gains
-        ref = self.reference.update(obs.heading, obs.relative_positions, obs.messages)
+        ref = self.reference.update(obs.heading, obs.relative_positions, obs.messages, self.offsets(obs))
         self.reference.advance(self.setup.period)
         u, v, w = (float(x) for x in obs.velocity)
         (u_d, v_d), r_d = ref.velocity, ref.omega

@@ -60,14 +60,17 @@ class LineOfSightGuidance(FollowerLaw):
         for name, value in self.gains.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
                 raise ParameterError(f"must be a positive finite number, got {value!r}", field=name)
-        self.weights, self.offsets = slot_offsets(setup.links)
+        self.weights, self.constant = slot_offsets(setup.links)
         self._guidance = np.zeros(3)
 
     def step(self, obs: Observation) -> tuple[float, float]:
         g = self.gains
-        e = self.weights @ (obs.relative_positions + self.offsets)  # p_bar - p, world, m
-        v_t = self.weights @ np.array([m.velocity for m in obs.messages])
-        a_t = self.weights @ np.array([m.acceleration for m in obs.messages])
+        d = self.offsets(obs)  # time-varying offsets (Remark 2), or the constant ones
+        d = d if d is not None else np.stack([self.constant, np.zeros_like(self.constant),
+                                              np.zeros_like(self.constant)], axis=1)
+        e = self.weights @ (obs.relative_positions + d[:, 0])  # p_bar - p, world, m
+        v_t = self.weights @ (np.array([m.velocity for m in obs.messages]) + d[:, 1])
+        a_t = self.weights @ (np.array([m.acceleration for m in obs.messages]) + d[:, 2])
         speed = math.hypot(v_t[0], v_t[1])
         if speed > g["speed_floor_m_s"]:
             t = v_t / speed

@@ -20,6 +20,7 @@ import numpy as np
 
 from formation_mj.config.hull import check_hull
 from formation_mj.control.controller import Gains, PaperLaw
+from formation_mj.control.formation import Formation, Shape
 from formation_mj.control.interface import FollowerSetup, LawSpec, resolve_law
 from formation_mj.control.leader import LeaderSchedule, Segment
 from formation_mj.control.network import NetworkFaults
@@ -150,6 +151,7 @@ class Scene:
     current: Current = Current()  # ocean current field
     overrides: tuple[str, ...] = ()  # the --set KEY=VALUE assignments applied on top of the file
     law: LawSpec = LawSpec("paper", PaperLaw)  # [controller] law and its parameters
+    formation: Formation = Formation()  # [formation]: frame and scheduled shapes
     # the parsed TOML the scene was built from, overrides applied (what a run folder copies)
     data: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
@@ -158,7 +160,7 @@ class Scene:
         models = dict(zip(self.names, self.models))
         limits = dict(zip(self.names, (tuple(float(x) for x in row) for row in self.input_limits)))
         return {name: FollowerSetup(name, models[name], self.topology.neighbours(name), self.simulation.control_period,
-                                    limits[name], self.reference)  # type: ignore[arg-type]
+                                    limits[name], self.reference, self.formation)  # type: ignore[arg-type]
                 for name in self.topology.order}
 
     @property
@@ -456,13 +458,47 @@ def _leader(top: TomlTable, vessels: tuple[VesselSpec, ...]) -> LeaderSpec:
     return LeaderSpec(vessel, schedule, gain)
 
 
-def _topology(top: TomlTable, names: tuple[str, ...], leader: str) -> Topology:
+def _formation(top: TomlTable, names: tuple[str, ...], leader: str) -> Formation:
+    """[formation]: the frame, and optionally scheduled shapes of slots relative to the leader."""
+    t = top.table("formation", required=False)
+    frame = t.get("frame", "str", "world")
+    transition = t.get("transition_s", "float", 10.0)
+    shapes = []
+    for k, s in enumerate(t.tables("shapes", required=False)):
+        slots_table = s.table("slots_m")
+        slots: dict[str, tuple[float, float]] = {leader: (0.0, 0.0)}
+        for name in slots_table.data:
+            if name not in names:
+                raise slots_table.error(f"unknown vessel {name!r}", name)
+            if name == leader:
+                raise slots_table.error("the leader's slot is (0, 0) by definition: leave it out", name)
+            slots[name] = slots_table.get(name, "vec2")
+        missing = [n for n in names if n not in slots]
+        if missing:
+            raise slots_table.error(f"every follower needs a slot: missing {', '.join(missing)}")
+        shapes.append(Shape(s.get("start_s", "float", 0.0 if k == 0 else dataclasses.MISSING), slots,
+                            s.get("name", "str", f"shape {k}")))
+        s.finish()
+    formation = _build(t, None, Formation, frame, tuple(shapes), transition)
+    t.finish()
+    return formation
+
+
+def _topology(top: TomlTable, names: tuple[str, ...], leader: str, formation: Formation) -> Topology:
     links = []
     for t in top.tables("links"):
-        link = Link(t.get("follower", "str"), t.get("neighbour", "str"), t.get("weight", "float"), t.get("offset_m", "vec2"))
-        for role in ("follower", "neighbour"):
-            if getattr(link, role) not in names:
-                raise t.error(f"unknown vessel {getattr(link, role)!r}", role)
+        follower, neighbour = t.get("follower", "str"), t.get("neighbour", "str")
+        for role, name in (("follower", follower), ("neighbour", neighbour)):
+            if name not in names:
+                raise t.error(f"unknown vessel {name!r}", role)
+        if formation.shapes:  # the offsets are the first shape's slots' differences
+            if "offset_m" in t.data:
+                raise t.error("the offsets come from [formation] shapes: leave offset_m out", "offset_m")
+            first = formation.shapes[0].slots
+            offset = (first[follower][0] - first[neighbour][0], first[follower][1] - first[neighbour][1])
+        else:
+            offset = t.get("offset_m", "vec2")
+        link = Link(follower, neighbour, t.get("weight", "float"), offset)
         t.finish()
         links.append(link)
     ordered = (leader,) + tuple(n for n in names if n != leader)
@@ -543,7 +579,8 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
     vessels = _vessels(top, types)
     names = tuple(v.name for v in vessels)
     leader = _leader(top, vessels)
-    topology = _topology(top, names, leader.vessel)
+    formation = _formation(top, names, leader.vessel)
+    topology = _topology(top, names, leader.vessel, formation)
     disturbances = _disturbances(top, set(names))
     mujoco_settings = _mujoco(top)
     n = top.table("network", required=False)
@@ -575,7 +612,7 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
     scene = Scene(
         file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings,
-        network, current, law=law, data=copy.deepcopy(data),
+        network, current, law=law, formation=formation, data=copy.deepcopy(data),
     )
     _check_law(scene, controller_table)
     if scene.record_bytes > MAX_TRAJECTORY_BYTES and not force:

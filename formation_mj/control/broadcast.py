@@ -30,12 +30,16 @@ class Broadcast:
         velocity: world-frame velocity p_dot_j, m/s, shape (2,).
         acceleration: world-frame acceleration, m/s^2, shape (2,).
         jerk: world-frame jerk, m/s^3, shape (2,).
+        frame: a leader-frame formation's heading psi and its first three derivatives
+            (rad, rad/s, rad/s^2, rad/s^3), relayed from the leader
+            (``formation_mj.control.formation``); None otherwise.
     """
 
     heading: float
     velocity: np.ndarray
     acceleration: np.ndarray
     jerk: np.ndarray
+    frame: tuple[float, float, float, float] | None = None
 
 
 def make_broadcast(model: VesselModel, heading: float, v: np.ndarray, tau: np.ndarray) -> Broadcast:

@@ -200,6 +200,7 @@ class FollowerController:
         v: np.ndarray,
         relative_positions: np.ndarray,
         messages: Sequence[Broadcast],
+        offsets: np.ndarray | None = None,
     ) -> ControlOutput:
         """Compute the held input for the next control period.
 
@@ -208,11 +209,12 @@ class FollowerController:
             v: own body velocity (vx, vy, omega), shape (3,).
             relative_positions: p_j - p_i per link, m, shape (n_links, 2).
             messages: neighbours' broadcasts in link order.
+            offsets: time-varying d_ij(t) and derivatives (``ReferenceGenerator.update``).
 
         Raises:
             ControllerSingularity: literal law with z3 == 0 and Psi*z2 != 0.
         """
-        ref = self.reference.update(heading, relative_positions, messages)
+        ref = self.reference.update(heading, relative_positions, messages, offsets)
         z, psi, _, drift = error_terms(self.model, self.gains, heading, v, ref)
         target = 0.0
         if self.gains.yaw_law == "backstepping":
@@ -283,7 +285,8 @@ class PaperLaw(FollowerLaw):
 
     def step(self, observation: Observation) -> np.ndarray:
         self.last = self.controller.step(observation.heading, observation.velocity,
-                                         observation.relative_positions, observation.messages)
+                                         observation.relative_positions, observation.messages,
+                                         self.offsets(observation))
         return self.last.tau
 
     def broadcast(self, observation: Observation, tau: np.ndarray) -> Broadcast:

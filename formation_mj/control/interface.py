@@ -31,6 +31,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from formation_mj.control.broadcast import Broadcast, make_broadcast
+from formation_mj.control.formation import Formation, link_offsets, received_frame
 from formation_mj.control.reference import ReferenceOptions
 from formation_mj.control.topology import Link
 from formation_mj.dynamics.vessel import VesselModel
@@ -60,6 +61,8 @@ class FollowerSetup:
         input_limits: bounds on |tau1| (m/s^2) and |tau2| (rad/s^2); inf where none.
         reference: the scene's ``[reference]`` options, for laws that generate the
             feasible reference of Section II-D (``formation_mj.ReferenceGenerator``).
+        formation: the scheduled shapes and their frame (``formation_mj.Formation``):
+            with it the offsets vary in time (``FollowerLaw.offsets``).
     """
 
     name: str
@@ -68,6 +71,7 @@ class FollowerSetup:
     period: float
     input_limits: tuple[float, float] = (float("inf"), float("inf"))
     reference: ReferenceOptions = ReferenceOptions()
+    formation: Formation = Formation()
 
 
 class Observation(NamedTuple):
@@ -119,6 +123,17 @@ class FollowerLaw(abc.ABC):
         nominal model with ``tau`` held (``formation_mj.control.broadcast``).
         """
         return make_broadcast(self.setup.model, observation.heading, observation.velocity, tau)
+
+    def offsets(self, observation: Observation) -> np.ndarray | None:
+        """The links' offsets d_ij(t) and their first three derivatives, (n_links, 4, 2),
+        world axes, from the formation schedule and the leader frame in the messages; None
+        where the formation is the constant world-frame one (then ``link.offset`` holds)."""
+        formation = self.setup.formation
+        if formation.constant:
+            return None
+        weights = np.array([link.weight for link in self.setup.links])
+        frame = received_frame(weights, observation.messages) if formation.frame == "leader" else None
+        return link_offsets(formation, self.setup.links, observation.time, frame)
 
     def extras(self) -> Mapping[str, Any]:
         """The diagnostics of the last ``step`` named in ``EXTRAS``."""

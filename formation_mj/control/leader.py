@@ -45,6 +45,11 @@ def _smootherstep(x: float) -> tuple[float, float, float]:
     return x**3 * (10.0 + x * (-15.0 + 6.0 * x)), 30.0 * x * x * (1.0 - x) ** 2, x**4 * (2.5 + x * (-3.0 + x))
 
 
+def _smootherstep_curvature(x: float) -> float:
+    """S''(x) = 60 x (1 - x) (1 - 2x) on (0, 1), zero outside."""
+    return 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x) if 0.0 < x < 1.0 else 0.0
+
+
 @dataclasses.dataclass(frozen=True)
 class LeaderSchedule:
     """Smoothly blended piecewise-constant surge-speed and yaw-rate targets."""
@@ -88,6 +93,17 @@ class LeaderSchedule:
             start += seg.duration
         return u, du, r, dr, turned
 
+    def yaw_rate_curvature(self, t: float) -> float:
+        """r_d_ddot at time t, rad/s^3 (the third derivative of the scheduled heading)."""
+        out, prev_r, start = 0.0, self.start_yaw_rate, 0.0
+        for k, seg in enumerate(self.segments):
+            centre = 0.5 * self.transition if k == 0 else start
+            out += (seg.yaw_rate - prev_r) * _smootherstep_curvature((t - centre) / self.transition + 0.5) \
+                / self.transition**2
+            prev_r = seg.yaw_rate
+            start += seg.duration
+        return out
+
 
 class LeaderAutopilot:
     """Speed and yaw-rate autopilot of the leader vessel."""
@@ -99,6 +115,15 @@ class LeaderAutopilot:
         self.schedule = schedule
         self.gain = gain  # 1/s
         self.initial_heading: float | None = None  # theta(0), rad
+
+    def frame(self, t: float, heading: float) -> tuple[float, float, float, float]:
+        """The leader's reference heading psi_d(t) = theta(0) + integral of r_d, and its first
+        three derivatives (rad, rad/s, rad/s^2, rad/s^3): what a leader-frame formation turns
+        with. ``heading`` fixes theta(0) on the first call, as ``step`` does."""
+        if self.initial_heading is None:
+            self.initial_heading = heading
+        _, _, r, dr, turned = self.schedule.targets(t)
+        return self.initial_heading + turned, r, dr, self.schedule.yaw_rate_curvature(t)
 
     def step(self, t: float, heading: float, v: np.ndarray) -> np.ndarray:
         """Scaled inputs (tau1 m/s^2, tau2 rad/s^2) at time t from heading (rad) and body velocity v (3,).

@@ -27,6 +27,7 @@ import numpy as np
 
 from formation_mj.control import draws
 from formation_mj.control.broadcast import Broadcast, make_broadcast
+from formation_mj.control.formation import Formation, received_frame
 from formation_mj.control.interface import FollowerLaw, Observation
 from formation_mj.control.leader import LeaderAutopilot
 from formation_mj.control.topology import Topology
@@ -76,6 +77,7 @@ class NetworkController:
         laws: Mapping[str, FollowerLaw],
         period: float,
         faults: NetworkFaults = NetworkFaults(),
+        formation: Formation = Formation(),
     ):
         missing = set(topology.order) - set(laws)
         if missing:
@@ -91,6 +93,8 @@ class NetworkController:
         self.topology = topology
         self.autopilot = autopilot
         self.laws = dict(laws)
+        self.leader_frame = formation.frame == "leader"  # the leader sends its reference heading; followers relay
+        self._weights = {name: np.array([link.weight for link in topology.neighbours(name)]) for name in topology.order}
         self._perfect = faults.perfect
         heard = {link.neighbour for link in topology.links}
         self._plan = [(name, self.index[name], np.array([self.index[link.neighbour] for link in topology.neighbours(name)]),
@@ -108,6 +112,8 @@ class NetworkController:
         leader = self.index[leader_name]
         tau[leader] = self.autopilot.step(t, q[leader, 2], v[leader])
         now = {leader_name: make_broadcast(self.models[leader_name], q[leader, 2], v[leader], tau[leader])}
+        if self.leader_frame:
+            now[leader_name] = dataclasses.replace(now[leader_name], frame=self.autopilot.frame(t, q[leader, 2]))
         perfect = self._perfect
         for name, i, neighbours, senders, law, heard in self._plan:
             messages = [now.get(sender) or self._message(sender, q, v) for sender in senders]
@@ -120,7 +126,10 @@ class NetworkController:
                 raise ValueError(f"{type(law).__name__}.step returned shape {out.shape} for {name}, expected (2,)")
             tau[i] = out
             if heard:  # a broadcast nobody listens to is not computed
-                now[name] = law.broadcast(observation, tau[i])
+                message = law.broadcast(observation, tau[i])
+                if self.leader_frame:  # relay the formation frame as received
+                    message = dataclasses.replace(message, frame=received_frame(self._weights[name], messages))
+                now[name] = message
         self._previous = now
         self._sent.append(now)
         self._instant += 1

@@ -171,7 +171,8 @@ class ReferenceGenerator:
         self._last: tuple[float, float] | None = None
 
     def update(
-        self, own_heading: float, relative_positions: np.ndarray, messages: Sequence[Broadcast]
+        self, own_heading: float, relative_positions: np.ndarray, messages: Sequence[Broadcast],
+        offsets: np.ndarray | None = None,
     ) -> Reference:
         """The reference now.
 
@@ -179,12 +180,20 @@ class ReferenceGenerator:
             own_heading: theta_i, rad.
             relative_positions: p_j - p_i for each link, m, shape (n_links, 2).
             messages: each neighbour's latest broadcast, in link order.
+            offsets: time-varying offsets d_ij(t) with their first three derivatives,
+                (n_links, 4, 2) (``formation.link_offsets``); None: the links' constant ones.
         """
         w = self._weights
-        error = -(w @ (relative_positions + self._offsets))
         velocity = w @ np.array([m.velocity for m in messages])
         acceleration = w @ np.array([m.acceleration for m in messages])
         jerk = w @ np.array([m.jerk for m in messages])
+        if offsets is None:
+            error = -(w @ (relative_positions + self._offsets))
+        else:  # (8) with d_ij(t): the derivatives of p_bar gain those of the offsets (Remark 2)
+            error = -(w @ (relative_positions + offsets[:, 0]))
+            velocity = velocity + w @ offsets[:, 1]
+            acceleration = acceleration + w @ offsets[:, 2]
+            jerk = jerk + w @ offsets[:, 3]
         if self.heading is None:
             self.heading = self._initial_heading(own_heading, messages, velocity, acceleration)
         v_bar, omega, v_dot, omega_dot, active = feasible_motion(
