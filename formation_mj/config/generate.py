@@ -15,7 +15,9 @@ leader), ``chain`` (slot k listens to k - 1), ``tree``
 (to its parent ``(k - 1) // branching``) and ``mesh`` (to its tree parent and slot k - 1,
 weights 1/2 each, so followers hear several neighbours and information takes several
 paths). Offsets are the slot differences, consistent around every cycle by construction.
-Initial poses are the slots displaced by a seeded random error.
+Initial poses are the slots displaced by a seeded random error. With ``frame = "leader"``
+the same slots are written as a [formation] shape in the leader's frame, so the formation
+turns with the leader instead of keeping its world orientation.
 
 The yaw law is the paper scene's default, ``"backstepping"``, unless ``yaw_law`` names
 another (``controller.YAW_LAWS``; the benchmark behind the choice: docs/yaw-law.md).
@@ -59,8 +61,11 @@ class FleetSpec:
     initial_error: float = 0.3  # largest initial position error per axis, m
     heading_error: float = 10.0  # largest initial heading error, degrees (all slots face north)
     seed: int = 0
+    frame: str = "world"  # "leader": the slots turn with the leader's reference heading ([formation])
 
     def __post_init__(self) -> None:
+        if self.frame not in ("world", "leader"):
+            raise ParameterError(f"must be 'world' or 'leader', got {self.frame!r}", field="frame")
         if not (isinstance(self.vessels, int) and self.vessels >= 2):
             raise ParameterError(f"must be an integer >= 2, got {self.vessels!r}", field="vessels")
         if self.formation not in FORMATIONS:
@@ -161,4 +166,11 @@ def fleet_scene(spec: FleetSpec, out_dir: Path) -> dict:
          "offset_m": [round(float(x), 9) for x in p[i] - p[j]]}
         for i, j, w in links(spec)
     ]
+    if spec.frame == "leader":  # the same slots, in the frame of the leader heading north (x forward, y to port)
+        for link in data["links"]:
+            del link["offset_m"]
+        data["formation"] = {"frame": "leader", "shapes": [{
+            "name": spec.formation, "start_s": 0.0,
+            "slots_m": {f"v{k}": [round(float(p[k, 1]), 9) + 0.0, round(float(-p[k, 0]), 9) + 0.0]
+                        for k in range(1, spec.vessels)}}]}
     return data

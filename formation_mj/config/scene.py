@@ -70,6 +70,7 @@ class Simulation:
     seed: int  # seeds the random disturbances
     settle_threshold: float  # formation error below which a follower counts as settled, m
     engine: str = "auto"  # MuJoCo plants: "auto", "native" (C loop) or "python" (reference)
+    safety_distance: float = 0.4  # m between hull centres: closer is a close approach (summary)
 
     @property
     def substeps(self) -> int:
@@ -320,6 +321,7 @@ def _simulation(top: TomlTable) -> Simulation:
         seed=t.get("seed", "int", 0),
         settle_threshold=_positive(t, "settle_threshold_m", default=0.05),
         engine=t.get("engine", "str", "auto"),
+        safety_distance=_positive(t, "safety_distance_m", default=0.4),
     )
     t.finish()
     if sim.seed < 0:

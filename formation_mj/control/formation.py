@@ -160,7 +160,8 @@ def received_frame(weights: np.ndarray, messages: Sequence[Broadcast]) -> tuple[
         return framed[0][1]
     first = framed[0][1][0]
     lifted = [(w, (first + math.remainder(f[0] - first, 2 * math.pi), *f[1:])) for w, f in framed]
-    return tuple(sum(w * f[k] for w, f in lifted) / total for k in range(4))  # type: ignore[return-value]
+    psi, rate, acceleration, jerk = (sum(w * f[k] for w, f in lifted) / total for k in range(4))
+    return psi, rate, acceleration, jerk
 
 
 def link_offsets(formation: Formation | None, links: Sequence[Link], t: float,
@@ -170,10 +171,11 @@ def link_offsets(formation: Formation | None, links: Sequence[Link], t: float,
     has none yet uses the frame of heading 0 at rest, and says so by its errors)."""
     out = np.zeros((len(links), 4, 2))
     for n, link in enumerate(links):
-        body = formation.body_offset(link, t) if formation is not None else None
-        if body is None:
+        if formation is None:
             out[n, 0] = link.offset
-        elif formation.frame == "leader":
+            continue
+        body = formation.body_offset(link, t)
+        if formation.frame == "leader":
             out[n] = rotate_offsets(body, frame if frame is not None else (0.0, 0.0, 0.0, 0.0))
         else:
             out[n] = body

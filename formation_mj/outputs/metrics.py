@@ -10,7 +10,7 @@ from formation_mj.simulation import RunResult
 
 MANY_FOLLOWERS = 12  # beyond this many followers, figures, videos and reports summarise instead of listing each
 
-__all__ = ["settle_time", "summarize"]
+__all__ = ["settle_time", "summarize", "separation", "shape_settle_times"]
 
 
 def settle_time(time: np.ndarray, error: np.ndarray, threshold: float) -> float | None:
@@ -24,6 +24,51 @@ def settle_time(time: np.ndarray, error: np.ndarray, threshold: float) -> float 
     if above[-1] == len(error) - 1:
         return None
     return float(time[above[-1] + 1])
+
+
+def separation(traj, safety_distance: float, period: float) -> dict:
+    """The closest two hulls came (centre to centre), when and which, and how many times a
+    pair came closer than ``safety_distance`` (entries into that state, per pair).
+
+    The paper's controller has no collision avoidance: these numbers say where that bites.
+    """
+    p = traj.poses[..., :2]
+    n = p.shape[1]
+    if n < 2 or not len(p):
+        return {"min_distance_m": None, "time_s": None, "pair": None, "safety_distance_m": safety_distance,
+                "close_approaches": 0, "time_below_safety_s": 0.0}
+    i, j = np.triu_indices(n, 1)
+    gaps = np.linalg.norm(p[:, i] - p[:, j], axis=-1)  # (K, pairs)
+    finite = np.where(np.isfinite(gaps), gaps, np.inf)
+    k, pair = np.unravel_index(np.argmin(finite), finite.shape)
+    below = finite < safety_distance
+    entries = int(np.count_nonzero(below[0]) + np.count_nonzero(below[1:] & ~below[:-1]))
+    return {"min_distance_m": _finite(finite[k, pair]), "time_s": float(traj.time[k]),
+            "pair": [traj.names[i[pair]], traj.names[j[pair]]], "safety_distance_m": safety_distance,
+            "close_approaches": entries, "time_below_safety_s": float(np.count_nonzero(below.any(axis=1)) * period)}
+
+
+def shape_settle_times(result: RunResult) -> list[dict]:
+    """For each scheduled shape ([formation]): when its change began, and the first time
+    after which every follower stays within the settle threshold until the next shape
+    begins (or the run ends); None if that never happens."""
+    scene, traj = result.scene, result.trajectory
+    shapes = scene.formation.shapes
+    if not shapes:
+        return []
+    worst = np.nanmax(traj.formation_error, axis=1) if traj.formation_error.size else np.zeros(len(traj.time))
+    out = []
+    for k, shape in enumerate(shapes):
+        end = shapes[k + 1].start if k + 1 < len(shapes) else np.inf
+        window = (traj.time >= shape.start) & (traj.time < end)
+        settle = None
+        if window.any() and not result.diverged:
+            settle = settle_time(traj.time[window], worst[window], scene.simulation.settle_threshold)
+            if settle is not None and end < np.inf and traj.time[-1] < end:
+                settle = settle if traj.time[window][-1] == traj.time[-1] else None
+        out.append({"name": shape.name, "start_s": shape.start, "settle_time_s": settle,
+                    "settled_after_s": None if settle is None else settle - shape.start})
+    return out
 
 
 def _finite(x: float) -> float | None:
@@ -96,5 +141,7 @@ def summarize(result: RunResult) -> dict:
         "divergence_reason": result.reason or None,
         "settle_threshold_m": sim.settle_threshold,
         "formation_settle_time_s": None if any(s is None for s in settles) else max(s for s in settles if s is not None),
+        "shapes": shape_settle_times(result),
+        "separation": separation(traj, sim.safety_distance, sim.control_period),
         "followers": followers,
     }
