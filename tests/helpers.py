@@ -14,6 +14,8 @@ from scipy.integrate import solve_ivp
 from formation_mj.config.scene import Scene, parse_scene
 from formation_mj.control.broadcast import make_broadcast
 from formation_mj.control.controller import error_terms
+from formation_mj.control.formation import link_offsets
+from formation_mj.control.leader import LeaderAutopilot
 from formation_mj.control.reference import ReferenceGenerator
 from formation_mj.dynamics.disturbances import DisturbanceField
 from formation_mj.dynamics.vessel import derivative
@@ -87,28 +89,36 @@ class HeldInputNetwork:
         states = x[: 6 * n].reshape(n, 6)
         return states[:, :3], states[:, 3:], dict(zip(self.followers, x[6 * n :]))
 
-    def references(self, q, v, theta_bar):
+    def references(self, q, v, theta_bar, t):
+        formation = self.scene.formation
+        frame = None
+        if formation.frame == "leader":  # the leader's scheduled heading, exact in continuous time
+            leader = self.scene.leader
+            autopilot = LeaderAutopilot(self.models[self.names.index(leader.vessel)], leader.schedule,
+                                        leader.autopilot_gain)
+            frame = autopilot.frame(t, self.scene.vessels[self.names.index(leader.vessel)].heading)
         out = {}
         for name in self.followers:
             i = self.names.index(name)
             gen = self.generators[name]
             idx = [self.names.index(link.neighbour) for link in gen.links]
             msgs = [make_broadcast(self.models[j], q[j, 2], v[j], self.tau[j]) for j in idx]
+            offsets = None if formation.constant else link_offsets(formation, gen.links, t, frame)
             gen.heading = theta_bar[name]
-            out[name] = gen.update(q[i, 2], q[idx, :2] - q[i, :2], msgs)
+            out[name] = gen.update(q[i, 2], q[idx, :2] - q[i, :2], msgs, offsets)
         return out
 
     def _rhs(self, t, x):
         q, v, theta_bar = self._unpack(x)
         delta = self.field(t)
         d = [derivative(t, np.concatenate([q[i], v[i]]), self.tau[i], self.models[i], delta[i]) for i in range(len(q))]
-        refs = self.references(q, v, theta_bar)
+        refs = self.references(q, v, theta_bar, t)
         return np.concatenate([np.ravel(d), [refs[n].omega for n in self.followers]])
 
     def at(self, t: float, name: str):
         """``(z, psi, drift, v_i, reference)`` of follower ``name`` at time t."""
         q, v, theta_bar = self._unpack(self.solution.sol(t))
-        ref = self.references(q, v, theta_bar)[name]
+        ref = self.references(q, v, theta_bar, t)[name]
         i = self.names.index(name)
         z, psi, _, drift = error_terms(self.models[i], self.scene.gains, q[i, 2], v[i], ref)
         return z, psi, drift, v[i], ref

@@ -157,3 +157,78 @@ def test_lyapunov_derivative_under_the_backstepping_law():
             assert v_dot == pytest.approx(expected, rel=1e-5, abs=1e-8)
             checked += 1
     assert checked >= 20
+
+
+def _changing_formation(frame):
+    """Distinct gains, disturbed, and a shape change in ``frame`` under way during the
+    checked instants, so every offset derivative d', d'', d''' is non-zero."""
+    def edit(data):
+        _distinct_gains(data)
+        _disturbed(data)
+        data["simulation"]["duration_s"] = 3.0
+        data["leader"]["segments"][0]["yaw_rate_deg_s"] = -8.0  # the leader turns: the frame rotates
+        for link in data["links"]:
+            del link["offset_m"]
+        data["formation"] = {"frame": frame, "transition_s": 2.0, "shapes": [
+            {"name": "triangle", "start_s": 0.0, "slots_m": {"vessel1": [-1.0, 1.0], "vessel2": [-1.0, -1.0]}},
+            {"name": "column", "start_s": 0.5, "slots_m": {"vessel1": [-1.2, 0.0], "vessel2": [-2.4, 0.0]}}]}
+    return edit
+
+
+@pytest.mark.parametrize("frame", ["world", "leader"])
+@pytest.mark.parametrize("k", [80, 140, 230])
+def test_reduced_error_dynamics_20_hold_with_time_varying_offsets(frame, k):
+    """(20) along the closed loop while the offsets change (Remark 2): the reference's
+    derivatives include d', d'' and d''' of the blended, rotating offsets."""
+    scene = paper_scene(_changing_formation(frame))
+    traj = simulation.run(scene, "model").trajectory
+    net = _network_at(scene, traj, k)
+    t, h = traj.time[k] + 0.5 * scene.simulation.control_period, 1e-4
+    for name in traj.followers:
+        i = scene.names.index(name)
+        z_dot = _derivative(lambda s: net.at(s, name)[0], t, h)
+        z, psi, drift, v, _ = net.at(t, name)
+        u = traj.inputs[k, i] - drift
+        d = net.field(t)[i]
+        expected = [v[2] * z[1] + u[0] + d[0], -v[2] * z[0] + psi + d[1], u[1] + d[2]]
+        np.testing.assert_allclose(z_dot, expected, atol=1e-6 * max(1.0, np.max(np.abs(expected))))
+
+
+@pytest.mark.parametrize("frame", ["world", "leader"])
+def test_lyapunov_identity_of_the_backstepping_law_with_time_varying_offsets(frame):
+    """V' = -k1 z1^2 - (k3/k2) z3~^2 + z2 (Psi0 + b alpha_f) with a shape change under way,
+    without disturbances (the identity is for the undisturbed (20))."""
+    def edit(data):
+        _changing_formation(frame)(data)
+        data.pop("disturbances")
+    scene = paper_scene(edit)
+    g, period = scene.gains, scene.simulation.control_period
+    controller = simulation.network_controller(scene)
+    records = []
+    with simulation.make_plant(scene, "model") as plant:
+        for k in range(int(round(2.0 / period))):
+            q, v = plant.state()
+            tau = controller.step(k * period, q, v)
+            records.append((k * period, q, v, tau, {name: law.last for name, law in controller.laws.items()}))
+            plant.advance(tau, period)
+    checked = 0
+    for k in range(60, len(records), 29):
+        t, q, v, tau, outputs = records[k]
+        net = HeldInputNetwork(scene, t, q, v, {n: o.reference.heading for n, o in outputs.items()}, tau)
+        for name, o in outputs.items():
+            i = scene.names.index(name)
+            alpha, b = yaw_target(scene.models[i], g, v[i, 0], o.z, o.psi)
+            rate = (alpha - o.target) / g.target_filter
+            h = 1e-5
+
+            def V(m):
+                z = net.at(t + m * h, name)[0]
+                return 0.5 * (z[0] ** 2 + z[1] ** 2 + (z[2] - (o.target + m * h * rate)) ** 2 / g.k2)
+
+            v_dot = (-3 * V(0) + 4 * V(1) - V(2)) / (2 * h)
+            z = o.z
+            psi0 = o.psi - b * z[2]
+            expected = -g.k1 * z[0] ** 2 - g.k3 / g.k2 * (z[2] - o.target) ** 2 + z[1] * (psi0 + b * o.target)
+            assert v_dot == pytest.approx(expected, rel=1e-5, abs=1e-8)
+            checked += 1
+    assert checked >= 6

@@ -84,7 +84,9 @@ class Formation:
         starts = [shape.start for shape in self.shapes]
         if self.shapes and starts[0] != 0.0:
             raise ParameterError(f"the first shape must start at 0, got {starts[0]!r}", field="shapes")
-        for a, b in zip(starts, starts[1:]):
+        if any(not b > a for a, b in zip(starts, starts[1:])):
+            raise ParameterError(f"shapes must start in increasing order, got {starts}", field="shapes")
+        for a, b in zip(starts[1:], starts[2:]):  # a change must end before the next begins
             if not b >= a + self.transition:
                 raise ParameterError(f"shapes must start at least transition_s ({self.transition} s) apart, "
                                      f"got {a} and {b}", field="shapes")
