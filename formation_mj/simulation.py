@@ -148,6 +148,7 @@ class RunResult:
     law: str = "paper"  # the follower law that ran (LawSpec.name)
     law_parameters: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     loop: str = "python"  # where the control loop ran: "native" (fleet.c's fm_run) or "python"
+    contacts: tuple[int, float] | None = None  # hull contacts begun, and time in contact s ([mujoco] collisions)
 
 
 ControllerChoice = Union[str, LawSpec, type, None]
@@ -297,6 +298,7 @@ def run(
             diverged, reason, k = _run_native(engine_plant, scene, rec, steps, sim, report_every, progress)
         else:
             diverged, reason, k = _run_python(engine_plant, network, rec, scene, report_every, progress)
+        contacts = getattr(engine_plant, "contacts", None)
     wall = clock.perf_counter() - start
     setup = start - setup
     kept = k + 1 if not diverged else max(k, 1)
@@ -320,7 +322,7 @@ def run(
         extras={key[len("extra_"):]: value for key, value in rec.items() if key.startswith("extra_")},
     )
     return RunResult(scene, plant, trajectory, wall, diverged, reason, forces, note, setup, spec.name,
-                     law_parameters, "native" if c_loop else "python")
+                     law_parameters, "native" if c_loop else "python", contacts)
 
 
 def _run_python(engine, network, rec, scene, report_every, progress) -> tuple[bool, str, int]:

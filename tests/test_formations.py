@@ -175,3 +175,32 @@ def test_generate_writes_leader_frame_fleets(tmp_path):
     for k in range(1, 5):
         x, y = world[k]
         assert scene.formation.shapes[0].slots[f"v{k}"] == pytest.approx((y, -x))
+
+
+@pytest.mark.parametrize("engine", ["native", "python"])
+def test_hull_contacts_are_counted_as_collisions_when_collisions_are_on(engine):
+    """Two followers given the same slot: with [mujoco] collisions their hulls touch, and
+    both loops (C and Python) count it; with collisions off there is no count to give."""
+    from helpers import HAS_COMPILER
+
+    if engine == "native" and not HAS_COMPILER:
+        pytest.skip("no C compiler")
+
+    def edit(d):
+        d["simulation"]["duration_s"] = 15.0
+        d["mujoco"] = {"collisions": True}
+        d["links"] = [{"follower": "vessel1", "neighbour": "vessel0", "weight": 1.0, "offset_m": [-1.0, -1.0]},
+                      {"follower": "vessel2", "neighbour": "vessel0", "weight": 1.0, "offset_m": [-1.0, -1.0]}]
+    scene = paper_scene(edit)
+    runs = [simulation.run(scene, "mujoco", engine=engine),
+            simulation.run(scene, "mujoco", engine=engine, controller=_PythonPaper)]
+    for result in runs:
+        sep = metrics.summarize(result)["separation"]
+        assert sep["collisions"] >= 1 and sep["contact_time_s"] > 0 and sep["min_distance_m"] < 0.3
+    assert runs[0].loop == ("native" if engine == "native" else "python")
+    off = paper_scene(lambda d: (edit(d), d.pop("mujoco")))
+    assert metrics.summarize(simulation.run(off, "mujoco", engine=engine))["separation"]["collisions"] is None
+
+
+class _PythonPaper(fm.PaperLaw):
+    """The paper's law in the Python loop."""

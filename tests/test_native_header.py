@@ -13,7 +13,7 @@ def test_nested_lists_expand_in_place():
     gains = [name for _, name in header.fields("FM_GAIN_FIELDS")]
     start = loop.index("lambda1")
     assert loop[start:start + len(gains)] == gains
-    assert loop[:3] == ["n", "leader", "nominal"] and loop[-1] == "physics_steps"
+    assert loop[:3] == ["n", "leader", "nominal"] and loop[-4:] == ["physics_steps", "contact_steps", "contact_onsets", "touching"]
     assert ("COEFFS", "nominal") in header.fields("FM_LOOP_FIELDS")
 
 

@@ -16,6 +16,7 @@ A campaign is TOML (keys documented in docs/campaigns.md):
     name = "delta"
     keys = ["disturbances[0].bound", "disturbances[1].bound"]   # all set to each value
     values = [0.0, 0.05, 0.1]
+    labels = ["calm", "light", "rough"]  # optional: what the results call each value
 
     [[sample]]                          # or seeded uniform samples, `samples` runs
     name = "x2"
@@ -54,6 +55,7 @@ class GridAxis:
     name: str
     keys: tuple[str, ...]
     values: tuple[Any, ...]
+    labels: tuple[str, ...] | None = None  # what the results call each value (e.g. a table's name)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,16 +126,16 @@ class Campaign:
         per_point = self.replicates * (self.samples if self.sampled else 1)
         point, rest = divmod(index, per_point)
         replicate = rest % self.replicates
-        values = []  # grid point ``point`` of the product, the last axis fastest (as itertools.product)
+        picks = []  # grid point ``point`` of the product, the last axis fastest (as itertools.product)
         for axis in reversed(self.grid):
             point, k = divmod(point, len(axis.values))
-            values.append(axis.values[k])
-        values.reverse()
+            picks.append(k)
+        picks.reverse()
         parameters: dict[str, Any] = {}
         assignments: dict[str, Any] = {}
-        for axis, value in zip(self.grid, values):
-            parameters[axis.name] = value
-            assignments.update({key: value for key in axis.keys})
+        for axis, k in zip(self.grid, picks):
+            parameters[axis.name] = axis.labels[k] if axis.labels else axis.values[k]
+            assignments.update({key: axis.values[k] for key in axis.keys})
         # Keyed by the run's place within its grid point, so every grid point gets the same
         # samples and seeds (common random numbers: laws or gains compared on the same starts
         # and disturbances).
@@ -261,7 +263,13 @@ def load_campaign(path: str | Path, *, force: bool = False) -> Campaign:
         t.used.add("keys")
         if not isinstance(keys, list) or not keys or not all(isinstance(k, str) for k in keys):
             raise t.error("must be a non-empty array of scene keys", "keys")
-        grid.append(GridAxis(t.get("name", "str"), tuple(keys), _axis_values(t, "values")))
+        values = _axis_values(t, "values")
+        labels = t.data.get("labels")
+        t.used.add("labels")
+        if labels is not None and (not isinstance(labels, list) or len(labels) != len(values)
+                                   or not all(isinstance(x, str) and x for x in labels)):
+            raise t.error(f"must be an array of {len(values)} non-empty strings, one per value", "labels")
+        grid.append(GridAxis(t.get("name", "str"), tuple(keys), values, tuple(labels) if labels else None))
         t.finish()
     sampled = []
     for t in top.tables("sample", required=False):

@@ -18,6 +18,8 @@ from formation_mj.outputs.plots import FigureOptions, save, vessel_colours  # no
 
 __all__ = ["write_report", "group_table", "axis_label", "FOLLOWER_METRICS"]
 
+SEPARATION_METRICS = ("min_separation_m", "close_approaches", "collisions")  # results.csv columns
+SEPARATION_KEYS = ("min_distance_m", "close_approaches", "collisions")  # from summary["separation"]
 FOLLOWER_METRICS = ("settle_time_s", "final_position_error_m", "ultimate_bound_m", "peak_abs_tau1", "peak_abs_tau2",
                     "peak_applied_abs_tau1", "peak_applied_abs_tau2", "saturated_s")
 
@@ -35,12 +37,18 @@ def _cell(value) -> str:
 def _rows(records: dict[int, dict]) -> tuple[list[str], list[list[str]]]:
     parameters = list(dict.fromkeys(k for r in records.values() for k in r["parameters"]))
     followers = list(dict.fromkeys(f for r in records.values() if r["summary"] for f in r["summary"]["followers"]))
-    header = ["index", "status", *parameters, "formation_settle_time_s"]
+    shapes = list(dict.fromkeys(shape["name"] for r in records.values() if r["summary"]
+                                for shape in r["summary"].get("shapes", [])))
+    header = ["index", "status", *parameters, "formation_settle_time_s", *SEPARATION_METRICS]
+    header += [f"shape.{name}.settled_after_s" for name in shapes]
     header += [f"{f}.{m}" for f in followers for m in FOLLOWER_METRICS] + ["error"]
     rows = []
     for index, r in sorted(records.items()):
         s = r["summary"] or {}
+        separation = s.get("separation", {})
+        settled = {shape["name"]: shape["settled_after_s"] for shape in s.get("shapes", [])}
         row = [index, r["status"], *(r["parameters"].get(p) for p in parameters), s.get("formation_settle_time_s")]
+        row += [separation.get(key) for key in SEPARATION_KEYS] + [settled.get(name) for name in shapes]
         row += [s.get("followers", {}).get(f, {}).get(m) for f in followers for m in FOLLOWER_METRICS]
         rows.append([_cell(x) for x in row + [r.get("error")]])
     return header, rows
@@ -52,7 +60,8 @@ def _numeric(records, name):
 
 
 GROUP_COLUMNS = ("runs", "settled", "diverged", "failed", "median_settle_s", "worst_settle_s",
-                 "median_final_error_m", "median_ultimate_bound_m", "median_peak_abs_tau2", "median_saturated_s")
+                 "median_final_error_m", "median_ultimate_bound_m", "median_peak_abs_tau2", "median_saturated_s",
+                 "smallest_separation_m", "runs_with_close_approaches")
 
 
 def _median(values) -> float | None:
@@ -88,7 +97,12 @@ def group_table(records: dict[int, dict], name: str, by: str | None = None) -> l
                      "median_final_error_m": _median(worst("final_position_error_m")),
                      "median_ultimate_bound_m": _median(worst("ultimate_bound_m")),
                      "median_peak_abs_tau2": _median(worst("peak_abs_tau2")),
-                     "median_saturated_s": _median(worst("saturated_s"))})
+                     "median_saturated_s": _median(worst("saturated_s")),
+                     "smallest_separation_m": min((s["separation"]["min_distance_m"] for s in ok
+                                                   if s.get("separation", {}).get("min_distance_m") is not None),
+                                                  default=None),
+                     "runs_with_close_approaches": sum(bool(s.get("separation", {}).get("close_approaches"))
+                                                       for s in ok)})
     return rows
 
 

@@ -284,7 +284,6 @@ static int follower(fm_loop* c, int f, const double* q, const double* v, const d
   // reference.ReferenceGenerator.update
   double error[2] = {0, 0}, vel[2] = {0, 0}, acc[2] = {0, 0}, jerk[2] = {0, 0};
   for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {
-    int j = c->neighbour[l];
     double w = c->weight[l];
     const double* msg = msgs + 7 * (l - c->link_start[f]);
     for (int k = 0; k < 2; k++) {
@@ -461,6 +460,14 @@ void fm_state(const mjData* d, int n, const int* qadr, const int* dadr, double* 
   }
 }
 
+// MujocoPlant.advance's contact count: counters[0] steps ending in contact, [1] onsets, [2] touching
+static void count_contacts(const mjData* d, long* counters) {
+  long touching = d->ncon > 0;
+  counters[0] += touching;
+  counters[1] += touching && !counters[2];
+  counters[2] = touching;
+}
+
 // MujocoPlant._problem: a MuJoCo warning, or a non-finite or huge (mju_isBad) state
 static int check_state(const mjModel* m, const mjData* d) {
   for (int w = 0; w < mjNWARNING; w++)
@@ -513,6 +520,7 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
     for (int s = 0; s < c->substeps; s++) {
       mj_step(m, d);
       c->physics_steps++;
+      count_contacts(d, &c->contact_steps);  // contact_steps, contact_onsets, touching: consecutive longs
       int status = check_state(m, d);  // at once: stepping on from a bad state can crash MuJoCo
       if (status) return status;
     }
@@ -523,11 +531,12 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
 
 // MujocoPlant.advance with native forces, for laws whose loop runs in Python: n physics
 // steps from the current state, checked after each (as fm_run). Returns a status;
-// *done counts the steps taken.
-int fm_advance(mjModel* m, mjData* d, int n, int* done, void (*mj_step)(const mjModel*, mjData*)) {
+// *done counts the steps taken; contacts counted in counters (count_contacts).
+int fm_advance(mjModel* m, mjData* d, int n, int* done, long* counters, void (*mj_step)(const mjModel*, mjData*)) {
   for (*done = 0; *done < n;) {
     mj_step(m, d);
     ++*done;
+    count_contacts(d, counters);
     int status = check_state(m, d);
     if (status) return status;
   }

@@ -129,7 +129,10 @@
   FIELD(DOUBLE, leader_heading0) \
   FIELD(OUT_DOUBLE, previous)   /* (n, 7) last instant's messages */ \
   FIELD(OUT_INT, has_previous)  /* (n,) */ \
-  FIELD(LONG, physics_steps)    /* taken so far */
+  FIELD(LONG, physics_steps)    /* taken so far */ \
+  FIELD(LONG, contact_steps)    /* physics steps that ended with a hull contact ([mujoco] collisions) */ \
+  FIELD(LONG, contact_onsets)   /* contacts that began: steps with one after a step without */ \
+  FIELD(LONG, touching)         /* whether the last step ended with a contact */
 
 // simulation.run's preallocated record, written in place
 #define FM_RECORD_FIELDS(FIELD) \

@@ -142,6 +142,8 @@ def summarize(result: RunResult) -> dict:
         "settle_threshold_m": sim.settle_threshold,
         "formation_settle_time_s": None if any(s is None for s in settles) else max(s for s in settles if s is not None),
         "shapes": shape_settle_times(result),
-        "separation": separation(traj, sim.safety_distance, sim.control_period),
+        "separation": {**separation(traj, sim.safety_distance, sim.control_period),
+                       "collisions": None if result.contacts is None else result.contacts[0],
+                       "contact_time_s": None if result.contacts is None else result.contacts[1]},
         "followers": followers,
     }

@@ -105,6 +105,7 @@ class MujocoPlant:
         self._stack: contextlib.ExitStack | None = None
         self._native_state: Any = None  # fleet.c's fm_state while the native forces are installed
         self._held_steps: tuple[float, int] = (0.0, 0)  # (duration, physics steps) of the last advance
+        self._contacts = np.zeros(3, dtype=np.int64)  # steps in contact, onsets, touching now
         q0, v0 = spec.initial_poses, spec.initial_velocities
         c, s = np.cos(q0[:, 2]), np.sin(q0[:, 2])
         self.data.qpos[self._qpos] = q0
@@ -154,6 +155,13 @@ class MujocoPlant:
         data.qfrc_passive[self._dof] += self._thrust[:, None] * np.stack(
             [c * t[:, 0] - s * t[:, 1], s * t[:, 0] + c * t[:, 1], t[:, 2]], axis=1)
 
+    @property
+    def contacts(self) -> tuple[int, float] | None:
+        """``(onsets, time in contact s)`` of hull contacts so far; None where collisions are off."""
+        if not self.spec.collisions:
+            return None
+        return int(self._contacts[1]), float(self._contacts[0] * self.step)
+
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         if self._native_state is not None:  # fleet.c's fm_state: the same arithmetic, one call
             q, v = np.empty((len(self._qpos), 3)), np.empty((len(self._qpos), 3))
@@ -185,7 +193,8 @@ class MujocoPlant:
                 self._mj_step = ctypes.cast(native.mujoco_library().mj_step, ctypes.c_void_p)
                 self._done = ctypes.c_int(0)
                 self._addresses = (self.model._address, self.data._address)
-            status = self._advance(*self._addresses, n, ctypes.byref(self._done), self._mj_step)
+            status = self._advance(*self._addresses, n, ctypes.byref(self._done), self._contacts.ctypes.data,
+                                   self._mj_step)
             self._steps += self._done.value
             if status:
                 raise PlantDiverged(self._problem())
@@ -193,6 +202,9 @@ class MujocoPlant:
         for _ in range(n):  # checked after every step: stepping on from a bad state can crash MuJoCo
             mujoco.mj_step(self.model, self.data)
             self._steps += 1
+            touching = int(self.data.ncon > 0)  # fleet.c's count_contacts
+            self._contacts += (touching, touching and not self._contacts[2], 0)
+            self._contacts[2] = touching
             problem = self._problem()
             if problem:
                 raise PlantDiverged(problem)
@@ -230,6 +242,8 @@ class MujocoPlant:
         if getattr(self, "_loop", None) is None:
             self._loop = pack_loop(scene, self.compiled, self.fluid, self._thrust)
             self._loop.struct.physics_steps = self._steps
+            s = self._loop.struct
+            s.contact_steps, s.contact_onsets, s.touching = (int(x) for x in self._contacts)
             self._mj_step = ctypes.cast(native.mujoco_library().mj_step, ctypes.c_void_p)
         if getattr(self, "_record_source", None) is not record:
             self._record, self._record_source = pack_record(record), record
@@ -240,5 +254,7 @@ class MujocoPlant:
                 ctypes.byref(k), ctypes.byref(detail), self._mj_step,
             )
         self._steps = self._loop.struct.physics_steps
+        s = self._loop.struct
+        self._contacts[:] = (s.contact_steps, s.contact_onsets, s.touching)
         problem = self._problem() if status else ""
         return status, k.value, detail.value, problem
