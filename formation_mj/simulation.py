@@ -291,9 +291,7 @@ def run(
         start = clock.perf_counter()
         forces = getattr(engine_plant, "engine", "python")
         note = getattr(engine_plant, "engine_note", "")
-        c_loop = forces == "native" and spec.factory is PaperLaw and scene.formation.constant
-        if forces == "native" and spec.factory is PaperLaw and not scene.formation.constant:
-            note = "the compiled loop runs constant world-frame offsets only: this formation runs the Python loop"
+        c_loop = forces == "native" and spec.factory is PaperLaw
         if c_loop:
             diverged, reason, k = _run_native(engine_plant, scene, rec, steps, sim, report_every, progress)
         else:

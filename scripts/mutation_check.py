@@ -25,7 +25,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TESTS = ("tests/test_native.py", "tests/test_native_header.py", "tests/test_native_properties.py")
+TESTS = ("tests/test_native.py", "tests/test_native_header.py", "tests/test_native_properties.py",
+         "tests/test_formations.py")
 C = "formation_mj/native/fleet.c"
 MIRROR = "formation_mj/native/structs.py"
 
@@ -39,6 +40,13 @@ class Mutant:
 
 
 MUTANTS = (
+    # time-varying formations (Remark 2)
+    Mutant("formation-rotation-cubic-dropped", C, "- 3 * w * a * b[k]\n                - w * w * w * s0[k];",
+           "- 3 * w * a * b[k];"),
+    Mutant("formation-blend-jerk-wrong", C, "(1.0 - 5.0 * x + 5.0 * x2);", "(1.0 - 4.0 * x + 5.0 * x2);"),
+    Mutant("formation-offset-velocity-dropped", C, "vel[k] += w * d[2 + k], acc[k]", "acc[k]"),
+    Mutant("formation-frame-not-relayed", C, "if (framed) now[FM_MSG * i + 7] = 1", "if (0) now[FM_MSG * i + 7] = 1"),
+    Mutant("leader-frame-curvature-dropped", C, "out[3] = yaw_rate_curvature(c, t);", "out[3] = 0.0;"),
     # gains swapped or confused
     Mutant("backstepping-k2-k3-swapped", C, "u2 = rate - c->k3 * (z[2] - target) - c->k2 * slope_b * z[1];",
            "u2 = rate - c->k2 * (z[2] - target) - c->k3 * slope_b * z[1];"),
@@ -75,8 +83,9 @@ MUTANTS = (
            "vc[k] = f->cv0[k] + (p[0] * f->cg[k] + p[1] * f->cg[k + 2]);"),
     # off by one
     Mutant("one-substep-too-many", C, "for (int s = 0; s < c->substeps; s++) {", "for (int s = 0; s <= c->substeps; s++) {"),
-    Mutant("last-instant-message-for-upstream", C, "if (has_now[j]) memcpy(msg, now + 7 * j, sizeof(double) * 7);",
-           "if (0) memcpy(msg, now + 7 * j, sizeof(double) * 7);"),
+    Mutant("last-instant-message-for-upstream", C,
+           "if (has_now[j]) memcpy(msg, now + FM_MSG * j, sizeof(double) * FM_MSG);",
+           "if (0) memcpy(msg, now + FM_MSG * j, sizeof(double) * FM_MSG);"),
     Mutant("gust-ends-one-length-late", C, "else if (t < p[3] + p[4])", "else if (t < p[3] + 2 * p[4])"),
     # the network faults' draws, delay ring and held messages
     Mutant("delay-ring-one-short", C, "if (c->sent_count < c->delay_steps) slot",
@@ -85,8 +94,8 @@ MUTANTS = (
            "fm_uniform(seed, k, l, 0) > c->loss_probability"),
     Mutant("position-noise-on-velocity-draws", C, "fm_normal(seed, k, l, 2 + a)", "fm_normal(seed, k, l, a)"),
     Mutant("draw-counter-not-advanced", C, "  c->instant++;\n", "\n"),
-    Mutant("held-message-not-stored", C, "memcpy(c->held + 7 * l, msg, sizeof(double) * 7), c->has_held[l] = 1;",
-           "c->has_held[l] = 1;"),
+    Mutant("held-message-not-stored", C,
+           "memcpy(c->held + FM_MSG * l, msg, sizeof(double) * FM_MSG), c->has_held[l] = 1;", "c->has_held[l] = 1;"),
     Mutant("splitmix-constant", C, "0xBF58476D1CE4E5B9ull", "0xBF58476D1CE4E5B8ull"),
     # the surge motor applied by the callback
     Mutant("thrust-rotation-sign", C, "thrust[3] = {c * t[0] - s * t[1], s * t[0] + c * t[1], t[2]}",

@@ -117,14 +117,14 @@ def _distinct_gains(data):
     data["vessels"][1]["heading_deg"] = -120.0
 
 
-def test_lyapunov_derivative_under_the_backstepping_law():
-    """With z3~ = z3 - alpha_f, V = (z1^2 + z2^2 + z3~^2/k2)/2 has, just after each control
-    instant, V_dot = -k1 z1^2 - (k3/k2) z3~^2 + z2 (Psi0 + b alpha_f) (controller docstring).
+def _backstepping_identity_holds(scene, first: int, stride: int) -> int:
+    """Check V' = -k1 z1^2 - (k3/k2) z3~^2 + z2 (Psi0 + b alpha_f), z3~ = z3 - alpha_f, just
+    after control instants ``first, first + stride, ...`` of a 2 s closed loop on the model
+    plant; returns how many (follower, instant) pairs were checked.
 
     The loop is run here to read alpha_f; alpha_f moves linearly over the period at the
     held rate (alpha - alpha_f)/T, as u2 assumes. Differences as for (26).
     """
-    scene = paper_scene(_distinct_gains)
     g, period = scene.gains, scene.simulation.control_period
     controller = simulation.network_controller(scene)
     records = []
@@ -135,20 +135,18 @@ def test_lyapunov_derivative_under_the_backstepping_law():
             records.append((k * period, q, v, tau, {name: law.last for name, law in controller.laws.items()}))
             plant.advance(tau, period)
     checked = 0
-    for k in range(0, len(records), 13):
+    for k in range(first, len(records), stride):
         t, q, v, tau, outputs = records[k]
-        theta_bar = {name: o.reference.heading for name, o in outputs.items()}
-        net = HeldInputNetwork(scene, t, q, v, theta_bar, tau)
+        net = HeldInputNetwork(scene, t, q, v, {n: o.reference.heading for n, o in outputs.items()}, tau)
         for name, o in outputs.items():
             i = scene.names.index(name)
-            model = scene.models[i]
-            alpha, b = yaw_target(model, g, v[i, 0], o.z, o.psi)
+            alpha, b = yaw_target(scene.models[i], g, v[i, 0], o.z, o.psi)
             rate = (alpha - o.target) / g.target_filter
             h = 1e-5
 
             def V(m):
                 z = net.at(t + m * h, name)[0]
-                return 0.5 * (z[0] ** 2 + z[1] ** 2 + (z[2] - o.target - m * h * rate) ** 2 / g.k2)
+                return 0.5 * (z[0] ** 2 + z[1] ** 2 + (z[2] - (o.target + m * h * rate)) ** 2 / g.k2)
 
             v_dot = (-3 * V(0) + 4 * V(1) - V(2)) / (2 * h)
             z = o.z
@@ -156,7 +154,12 @@ def test_lyapunov_derivative_under_the_backstepping_law():
             expected = -g.k1 * z[0] ** 2 - g.k3 / g.k2 * (z[2] - o.target) ** 2 + z[1] * (psi0 + b * o.target)
             assert v_dot == pytest.approx(expected, rel=1e-5, abs=1e-8)
             checked += 1
-    assert checked >= 20
+    return checked
+
+
+def test_lyapunov_derivative_under_the_backstepping_law():
+    """The backstepping law's identity (controller docstring) with every gain distinct."""
+    assert _backstepping_identity_holds(paper_scene(_distinct_gains), 0, 13) >= 20
 
 
 def _changing_formation(frame):
@@ -196,39 +199,9 @@ def test_reduced_error_dynamics_20_hold_with_time_varying_offsets(frame, k):
 
 @pytest.mark.parametrize("frame", ["world", "leader"])
 def test_lyapunov_identity_of_the_backstepping_law_with_time_varying_offsets(frame):
-    """V' = -k1 z1^2 - (k3/k2) z3~^2 + z2 (Psi0 + b alpha_f) with a shape change under way,
-    without disturbances (the identity is for the undisturbed (20))."""
+    """The same identity with a shape change under way, without disturbances (the identity
+    is for the undisturbed (20))."""
     def edit(data):
         _changing_formation(frame)(data)
         data.pop("disturbances")
-    scene = paper_scene(edit)
-    g, period = scene.gains, scene.simulation.control_period
-    controller = simulation.network_controller(scene)
-    records = []
-    with simulation.make_plant(scene, "model") as plant:
-        for k in range(int(round(2.0 / period))):
-            q, v = plant.state()
-            tau = controller.step(k * period, q, v)
-            records.append((k * period, q, v, tau, {name: law.last for name, law in controller.laws.items()}))
-            plant.advance(tau, period)
-    checked = 0
-    for k in range(60, len(records), 29):
-        t, q, v, tau, outputs = records[k]
-        net = HeldInputNetwork(scene, t, q, v, {n: o.reference.heading for n, o in outputs.items()}, tau)
-        for name, o in outputs.items():
-            i = scene.names.index(name)
-            alpha, b = yaw_target(scene.models[i], g, v[i, 0], o.z, o.psi)
-            rate = (alpha - o.target) / g.target_filter
-            h = 1e-5
-
-            def V(m):
-                z = net.at(t + m * h, name)[0]
-                return 0.5 * (z[0] ** 2 + z[1] ** 2 + (z[2] - (o.target + m * h * rate)) ** 2 / g.k2)
-
-            v_dot = (-3 * V(0) + 4 * V(1) - V(2)) / (2 * h)
-            z = o.z
-            psi0 = o.psi - b * z[2]
-            expected = -g.k1 * z[0] ** 2 - g.k3 / g.k2 * (z[2] - o.target) ** 2 + z[1] * (psi0 + b * o.target)
-            assert v_dot == pytest.approx(expected, rel=1e-5, abs=1e-8)
-            checked += 1
-    assert checked >= 6
+    assert _backstepping_identity_holds(paper_scene(edit), 60, 29) >= 6

@@ -78,7 +78,6 @@ def test_the_shipped_wedge_stays_behind_the_leader_through_the_turn():
     scene = load_scene(WEDGE, ("simulation.duration_s=50",))
     result = simulation.run(scene, "mujoco")
     traj = result.trajectory
-    assert result.loop == "python" and "constant world-frame offsets only" in result.engine_note
     leader = traj.names.index("vessel0")
     heading = traj.poses[-1, leader, 2]
     assert math.degrees(math.pi / 2 - heading) > 60  # turned right by then
@@ -204,3 +203,31 @@ def test_hull_contacts_are_counted_as_collisions_when_collisions_are_on(engine):
 
 class _PythonPaper(fm.PaperLaw):
     """The paper's law in the Python loop."""
+
+
+@pytest.mark.parametrize("frame", ["world", "leader"])
+def test_the_compiled_loop_runs_changing_formations_as_the_python_loop_does(frame):
+    """C against Python for a shape change in either frame, with noise, loss and delay on
+    the radio (which carries the frame)."""
+    from helpers import HAS_COMPILER
+
+    if not HAS_COMPILER:
+        pytest.skip("no C compiler")
+
+    def edit(d):
+        d["simulation"]["duration_s"] = 12.0
+        d["leader"]["segments"][0]["yaw_rate_deg_s"] = -6.0
+        d["network"] = {"position_noise_m": 0.005, "velocity_noise_m_s": 0.005, "delay_steps": 3,
+                        "loss_probability": 0.2}
+        d["links"] = [{"follower": "vessel1", "neighbour": "vessel0", "weight": 1.0},  # a chain: vessel2 gets
+                      {"follower": "vessel2", "neighbour": "vessel1", "weight": 1.0}]  # the frame relayed
+        d["formation"] = {"frame": frame, "transition_s": 3.0, "shapes": [
+            {"name": "triangle", "start_s": 0.0, "slots_m": {"vessel1": [-1.0, 1.0], "vessel2": [-1.0, -1.0]}},
+            {"name": "column", "start_s": 4.0, "slots_m": {"vessel1": [-1.2, 0.0], "vessel2": [-2.4, 0.0]}}]}
+    scene = paper_scene(edit)
+    c_loop = simulation.run(scene, "mujoco", engine="native")
+    py_loop = simulation.run(scene, "mujoco", engine="native", controller=_PythonPaper)
+    assert (c_loop.loop, py_loop.loop) == ("native", "python")
+    np.testing.assert_allclose(c_loop.trajectory.poses, py_loop.trajectory.poses, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(c_loop.trajectory.extras["z"], py_loop.trajectory.extras["z"], rtol=0, atol=1e-9)
+    assert metrics.summarize(c_loop)["shapes"][1]["name"] == "column"

@@ -208,6 +208,88 @@ static void autopilot(fm_loop* c, double t, double heading, const double v[3], d
   tau[1] = tg[3] - 2 * k * (v[2] - tg[2]) - k * k * heading_error - f[2];
 }
 
+// leader._smootherstep_curvature and LeaderSchedule.yaw_rate_curvature: r_d_ddot
+static double yaw_rate_curvature(const fm_loop* c, double t) {
+  double out = 0, prev_r = c->start_yaw_rate, start = 0, T = c->transition;
+  for (int k = 0; k < c->nseg; k++) {
+    const double* seg = c->seg + 3 * k;
+    double centre = k == 0 ? 0.5 * T : start, x = (t - centre) / T + 0.5;
+    double curvature = (x > 0.0 && x < 1.0) ? 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x) : 0.0;
+    out += (seg[2] - prev_r) * curvature / (T * T);
+    prev_r = seg[2];
+    start += seg[0];
+  }
+  return out;
+}
+
+// leader.LeaderAutopilot.frame: psi_d and three derivatives (after autopilot fixed theta(0))
+static void leader_frame(const fm_loop* c, double t, double out[4]) {
+  double tg[5];
+  targets(c, t, tg);
+  out[0] = c->leader_heading0 + tg[4], out[1] = tg[2], out[2] = tg[3], out[3] = yaw_rate_curvature(c, t);
+}
+
+// formation.blend: B(x) = 35x^4 - 84x^5 + 70x^6 - 20x^7 and three derivatives
+static void blend(double x, double out[4]) {
+  if (x <= 0.0) { out[0] = out[1] = out[2] = out[3] = 0.0; return; }
+  if (x >= 1.0) { out[0] = 1.0; out[1] = out[2] = out[3] = 0.0; return; }
+  double x2 = x * x, x3 = x2 * x;
+  out[0] = x3 * x * (35.0 + x * (-84.0 + x * (70.0 - 20.0 * x)));
+  out[1] = 140.0 * x3 * (1.0 - x) * (1.0 - x) * (1.0 - x);
+  out[2] = 420.0 * x2 * (1.0 - x) * (1.0 - x) * (1.0 - 2.0 * x);
+  out[3] = 840.0 * x * (1.0 - x) * (1.0 - 5.0 * x + 5.0 * x2);
+}
+
+// formation.Formation.body_offset of link l: out (4, 2), b and three derivatives
+static void body_offset(const fm_loop* c, int l, double t, double out[8]) {
+  int nl = c->link_start[c->nf];
+  const double* d0 = c->shape_offset + 2 * l;
+  for (int a = 0; a < 8; a++) out[a] = 0.0;
+  out[0] = d0[0], out[1] = d0[1];
+  for (int k = 1; k < c->nshapes; k++) {
+    const double* d = c->shape_offset + 2 * ((long)k * nl + l);
+    const double* p = c->shape_offset + 2 * ((long)(k - 1) * nl + l);
+    double b[4], T = c->shape_transition, scale = 1.0;
+    blend((t - c->shape_start[k]) / T, b);
+    for (int j = 0; j < 4; j++, scale /= T)
+      for (int a = 0; a < 2; a++) out[2 * j + a] += (d[a] - p[a]) * b[j] * scale;
+  }
+}
+
+// formation.rotate_offsets: d (4, 2) = derivatives of R(psi) b from b's and the frame's
+static void rotate_offsets(const double b[8], const double frame[4], double d[8]) {
+  double w = frame[1], a = frame[2], j = frame[3], in[8], s0[2], s1[2], s2[2];
+  s0[0] = -b[1], s0[1] = b[0], s1[0] = -b[3], s1[1] = b[2], s2[0] = -b[5], s2[1] = b[4];
+  for (int k = 0; k < 2; k++) {
+    in[k] = b[k];
+    in[2 + k] = b[2 + k] + w * s0[k];
+    in[4 + k] = b[4 + k] + 2 * w * s1[k] + a * s0[k] - w * w * b[k];
+    in[6 + k] = b[6 + k] + 3 * w * s2[k] + 3 * a * s1[k] - 3 * w * w * b[2 + k] + j * s0[k] - 3 * w * a * b[k]
+                - w * w * w * s0[k];
+  }
+  double cs = cos(frame[0]), sn = sin(frame[0]);
+  for (int r = 0; r < 4; r++)
+    d[2 * r] = in[2 * r] * cs - in[2 * r + 1] * sn, d[2 * r + 1] = in[2 * r] * sn + in[2 * r + 1] * cs;
+}
+
+// formation.received_frame of follower f's messages; returns whether any carries one
+static int received_frame(const fm_loop* c, int f, const double* msgs, double out[4]) {
+  double total = 0, first = 0, sum[4] = {0, 0, 0, 0};
+  int any = 0;
+  for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {
+    const double* msg = msgs + FM_MSG * (l - c->link_start[f]);
+    if (!msg[7]) continue;
+    if (!any) first = msg[8], any = 1, memcpy(out, msg + 8, sizeof(double) * 4);
+    double w = c->weight[l];
+    total += w;
+    sum[0] += w * (first + remainder(msg[8] - first, 2 * M_PI));
+    for (int k = 1; k < 4; k++) sum[k] += w * msg[8 + k];
+  }
+  if (any && total > 0)
+    for (int k = 0; k < 4; k++) out[k] = sum[k] / total;
+  return any;
+}
+
 // broadcast.make_broadcast: heading, velocity (2), acceleration (2), jerk (2)
 static void broadcast(const fm_loop* c, int i, double heading, const double v[3], const double tau[2],
                       double msg[7]) {
@@ -274,8 +356,8 @@ static int feasible_motion(const fm_loop* c, int i, double heading, const double
 }
 
 // controller.FollowerController.step for follower f (vessel i); writes its record row
-static int follower(fm_loop* c, int f, const double* q, const double* v, const double* rel, const double* msgs,
-                    double tau[2],
+static int follower(fm_loop* c, int f, double t, const double* frame, const double* q, const double* v,
+                    const double* rel, const double* msgs, double tau[2],
                     double z_out[3], double err_out[3], double* psi_out, unsigned char* low_out,
                     double* detail) {
   int i = c->order[f];
@@ -285,13 +367,22 @@ static int follower(fm_loop* c, int f, const double* q, const double* v, const d
   double error[2] = {0, 0}, vel[2] = {0, 0}, acc[2] = {0, 0}, jerk[2] = {0, 0};
   for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {
     double w = c->weight[l];
-    const double* msg = msgs + 7 * (l - c->link_start[f]);
+    const double* msg = msgs + FM_MSG * (l - c->link_start[f]);
+    double d[8] = {c->offset[2 * l], c->offset[2 * l + 1], 0, 0, 0, 0, 0, 0};
+    if (c->timevarying) {  // formation.link_offsets: d_ij(t) and three derivatives (Remark 2)
+      double b[8], none[4] = {0, 0, 0, 0};
+      body_offset(c, l, t, b);
+      if (c->leader_frame) rotate_offsets(b, frame ? frame : none, d);
+      else memcpy(d, b, sizeof(double) * 8);
+    }
     for (int k = 0; k < 2; k++) {
-      error[k] -= w * (rel[2 * (l - c->link_start[f]) + k] + c->offset[2 * l + k]);
+      error[k] -= w * (rel[2 * (l - c->link_start[f]) + k] + d[k]);
       vel[k] += w * msg[1 + k];
       acc[k] += w * msg[3 + k];
       jerk[k] += w * msg[5 + k];
     }
+    if (c->timevarying)
+      for (int k = 0; k < 2; k++) vel[k] += w * d[2 + k], acc[k] += w * d[4 + k], jerk[k] += w * d[6 + k];
   }
   if (!c->theta_set[f]) {  // ReferenceGenerator._initial_heading
     double th = heading;
@@ -303,7 +394,7 @@ static int follower(fm_loop* c, int f, const double* q, const double* v, const d
     if (!chosen) {  // broadcast.weighted_heading
       double s = 0, co = 0;
       for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {
-        const double* msg = msgs + 7 * (l - c->link_start[f]);
+        const double* msg = msgs + FM_MSG * (l - c->link_start[f]);
         s += c->weight[l] * sin(msg[0]);
         co += c->weight[l] * cos(msg[0]);
       }
@@ -390,15 +481,16 @@ double fm_normal(uint64_t seed, uint64_t instant, uint64_t link, uint64_t pair) 
 }
 
 // network.NetworkController._degrade for link l (sender j): the message in place, the relative position
-static void degrade(fm_loop* c, int l, int j, double msg[7], double rel[2]) {
+static void degrade(fm_loop* c, int l, int j, double msg[FM_MSG], double rel[2]) {
   uint64_t seed = (uint64_t)c->fault_seed, k = (uint64_t)c->instant;
-  if (c->delay_steps && c->sent_count) memcpy(msg, c->sent + ((long)c->sent_head * c->n + j) * 7, sizeof(double) * 7);
+  if (c->delay_steps && c->sent_count)
+    memcpy(msg, c->sent + ((long)c->sent_head * c->n + j) * FM_MSG, sizeof(double) * FM_MSG);
   if (c->loss_probability && c->has_held[l] && fm_uniform(seed, k, l, 0) < c->loss_probability) {
-    memcpy(msg, c->held + 7 * l, sizeof(double) * 7);  // lost: hold the last one received on this link
+    memcpy(msg, c->held + FM_MSG * l, sizeof(double) * FM_MSG);  // lost: hold the last one received on this link
   } else {
     if (c->velocity_noise)
       for (int a = 0; a < 2; a++) msg[1 + a] = msg[1 + a] + c->velocity_noise * fm_normal(seed, k, l, a);
-    memcpy(c->held + 7 * l, msg, sizeof(double) * 7), c->has_held[l] = 1;
+    memcpy(c->held + FM_MSG * l, msg, sizeof(double) * FM_MSG), c->has_held[l] = 1;
   }
   if (c->position_noise)
     for (int a = 0; a < 2; a++) rel[a] += c->position_noise * fm_normal(seed, k, l, 2 + a);
@@ -408,40 +500,48 @@ static void degrade(fm_loop* c, int l, int j, double msg[7], double rel[2]) {
 static int network_step(fm_loop* c, double t, const double* q, const double* v, double* tau, double* z,
                         double* err, double* psi, unsigned char* low, double* detail) {
   int n = c->n;
-  double now[7 * n], msgs[7 * n];
+  double now[FM_MSG * n], msgs[FM_MSG * n];
   int has_now[n];
   memset(has_now, 0, sizeof(int) * n);
+  memset(now, 0, sizeof(double) * FM_MSG * n);
   int L = c->leader;
   autopilot(c, t, q[3 * L + 2], v + 3 * L, tau + 2 * L);
-  broadcast(c, L, q[3 * L + 2], v + 3 * L, tau + 2 * L, now + 7 * L);
+  broadcast(c, L, q[3 * L + 2], v + 3 * L, tau + 2 * L, now + FM_MSG * L);
+  if (c->leader_frame) now[FM_MSG * L + 7] = 1, leader_frame(c, t, now + FM_MSG * L + 8);
   has_now[L] = 1;
   for (int f = 0; f < c->nf; f++) {
     int i = c->order[f], start = c->link_start[f];
     double rel[2 * (c->link_start[f + 1] - start) + 1];
     for (int l = start; l < c->link_start[f + 1]; l++) {  // NetworkController._message
       int j = c->neighbour[l];
-      double* msg = msgs + 7 * (l - start);
-      if (has_now[j]) memcpy(msg, now + 7 * j, sizeof(double) * 7);
-      else if (c->has_previous[j]) memcpy(msg, c->previous + 7 * j, sizeof(double) * 7);
+      double* msg = msgs + FM_MSG * (l - start);
+      if (has_now[j]) memcpy(msg, now + FM_MSG * j, sizeof(double) * FM_MSG);
+      else if (c->has_previous[j]) memcpy(msg, c->previous + FM_MSG * j, sizeof(double) * FM_MSG);
       else {
         double zero[2] = {0, 0};
+        memset(msg, 0, sizeof(double) * FM_MSG);
         broadcast(c, j, q[3 * j + 2], v + 3 * j, zero, msg);
       }
       for (int a = 0; a < 2; a++) rel[2 * (l - start) + a] = q[3 * j + a] - q[3 * i + a];
       if (c->faulty) degrade(c, l, j, msg, rel + 2 * (l - start));
     }
-    int status = follower(c, f, q, v, rel, msgs, tau + 2 * i, z + 3 * f, err + 3 * f, psi + f, low + f, detail);
+    double frame[4] = {0, 0, 0, 0};
+    int framed = c->leader_frame && received_frame(c, f, msgs, frame);
+    int status = follower(c, f, t, framed ? frame : 0, q, v, rel, msgs, tau + 2 * i, z + 3 * f, err + 3 * f,
+                          psi + f, low + f, detail);
     if (status) return status;
-    broadcast(c, i, q[3 * i + 2], v + 3 * i, tau + 2 * i, now + 7 * i);
+    broadcast(c, i, q[3 * i + 2], v + 3 * i, tau + 2 * i, now + FM_MSG * i);
+    if (framed) now[FM_MSG * i + 7] = 1, memcpy(now + FM_MSG * i + 8, frame, sizeof(double) * 4);  // relayed
     has_now[i] = 1;
   }
   for (int j = 0; j < n; j++)
-    if (has_now[j]) memcpy(c->previous + 7 * j, now + 7 * j, sizeof(double) * 7), c->has_previous[j] = 1;
+    if (has_now[j])
+      memcpy(c->previous + FM_MSG * j, now + FM_MSG * j, sizeof(double) * FM_MSG), c->has_previous[j] = 1;
   if (c->delay_steps) {  // NetworkController._sent: the last delay_steps instants' messages
     int slot = c->sent_head;
     if (c->sent_count < c->delay_steps) slot = (c->sent_head + c->sent_count++) % c->delay_steps;
     else c->sent_head = (c->sent_head + 1) % c->delay_steps;
-    memcpy(c->sent + (long)slot * n * 7, now, sizeof(double) * 7 * n);
+    memcpy(c->sent + (long)slot * n * FM_MSG, now, sizeof(double) * FM_MSG * n);
   }
   c->instant++;
   return FM_OK;

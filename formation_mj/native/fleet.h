@@ -93,6 +93,13 @@
   FIELD(IN_INT, neighbour)      /* (nlinks,) vessel index */ \
   FIELD(IN_DOUBLE, weight)      /* (nlinks,) */ \
   FIELD(IN_DOUBLE, offset)      /* (nlinks, 2) */ \
+  /* formation.Formation (time-varying offsets, Remark 2); 0: the constant offsets above */ \
+  FIELD(INT, timevarying) \
+  FIELD(INT, leader_frame)      /* 1: offsets turn with the leader's reference heading */ \
+  FIELD(INT, nshapes) \
+  FIELD(IN_DOUBLE, shape_start) /* (nshapes,) s */ \
+  FIELD(IN_DOUBLE, shape_offset) /* (nshapes, nlinks, 2) each shape's s_i - s_j, m */ \
+  FIELD(DOUBLE, shape_transition) /* s */ \
   /* MuJoCo */ \
   FIELD(IN_INT, qadr) \
   FIELD(IN_INT, dadr) \
@@ -154,6 +161,10 @@
   CODE(YAW_SINGULAR, 4)         /* literal (23) with z3 == 0; detail = Psi * z2 */ \
   CODE(SPEED_SINGULAR, 5)       /* literal (12) with vx_bar == 0 */
 
+// Doubles per message: heading, velocity (2), acceleration (2), jerk (2), whether it
+// carries a formation frame, and the frame (psi and three derivatives): broadcast.Broadcast
+#define FM_SIZES(CODE) CODE(MSG, 12)
+
 // controller.YAW_LAWS, reference.LOW_SPEED and ReferenceOptions.initial_heading
 #define FM_YAW_LAWS(CODE) CODE(literal, 0) CODE(bounded, 1) CODE(backstepping, 2)
 #define FM_LOW_SPEED(CODE) CODE(literal, 0) CODE(regularized, 1) CODE(bounded, 2)
@@ -192,6 +203,8 @@ typedef struct { FM_RECORD_FIELDS(FM_DECLARE) } fm_record;
 
 #define FM_ENUM_STATUS(NAME, value) FM_##NAME = value,
 enum { FM_STATUS(FM_ENUM_STATUS) };
+#define FM_ENUM_SIZE(NAME, value) FM_##NAME = value,
+enum { FM_SIZES(FM_ENUM_SIZE) };
 #define FM_ENUM_YAW_LAW(NAME, value) FM_YAW_##NAME = value,
 enum { FM_YAW_LAWS(FM_ENUM_YAW_LAW) };
 #define FM_ENUM_LOW_SPEED(NAME, value) FM_SPEED_##NAME = value,

@@ -37,6 +37,7 @@ Coeffs = _mirror("Coeffs", "FM_COEFFS_FIELDS")
 Forces = _mirror("Forces", "FM_FORCES_FIELDS")
 Loop = _mirror("Loop", "FM_LOOP_FIELDS")
 Record = _mirror("Record", "FM_RECORD_FIELDS")
+MSG = header.codes("FM_SIZES")["MSG"]  # doubles per message in the compiled loop
 GAIN_FIELDS = tuple(name for _, name in header.fields("FM_GAIN_FIELDS"))  # controller.Gains fields C reads
 
 
@@ -162,6 +163,15 @@ def pack_loop(scene, compiled, fluid: bool, thrust: np.ndarray | None = None) ->
     c.neighbour = keep([index[link.neighbour] for link in flat], np.int32)
     c.weight = keep([link.weight for link in flat])
     c.offset = keep([link.offset for link in flat])
+    formation = scene.formation
+    c.timevarying, c.leader_frame = int(not formation.constant), int(formation.frame == "leader")
+    # each shape's link offsets s_i - s_j; without shapes (frame = "leader" alone) the links' own
+    shapes = [(shape.start, [np.subtract(shape.slots[link.follower], shape.slots[link.neighbour]) for link in flat])
+              for shape in formation.shapes] or [(0.0, [link.offset for link in flat])]
+    c.nshapes = len(shapes)
+    c.shape_start = keep([start for start, _ in shapes])
+    c.shape_offset = keep([offsets for _, offsets in shapes])
+    c.shape_transition = formation.transition
     c.qadr, c.dadr = keep(compiled.qpos_index, np.int32), keep(compiled.dof_index, np.int32)
     c.aadr = keep(compiled.yaw_actuator, np.int32)
     c.gear = keep([[m.inertia.m11, m.inertia.m33] for m in scene.models])
@@ -175,12 +185,12 @@ def pack_loop(scene, compiled, fluid: bool, thrust: np.ndarray | None = None) ->
     c.faulty = int(not faults.perfect)
     c.position_noise, c.velocity_noise = faults.position_noise, faults.velocity_noise
     c.loss_probability, c.delay_steps, c.fault_seed = faults.loss_probability, faults.delay_steps, faults.seed
-    c.held, c.has_held = keep(np.zeros((len(flat), 7))), keep(np.zeros(len(flat)), np.int32)
-    c.sent = keep(np.zeros((max(1, faults.delay_steps), n, 7)))
+    c.held, c.has_held = keep(np.zeros((len(flat), MSG))), keep(np.zeros(len(flat)), np.int32)
+    c.sent = keep(np.zeros((max(1, faults.delay_steps), n, MSG)))
     c.theta_bar, c.theta_set = keep(np.zeros(c.nf)), keep(np.zeros(c.nf), np.int32)
     c.last = keep(np.zeros((c.nf, 2)))
     c.target, c.target_set = keep(np.zeros(c.nf)), keep(np.zeros(c.nf), np.int32)
-    c.previous, c.has_previous = keep(np.zeros((n, 7))), keep(np.zeros(n), np.int32)
+    c.previous, c.has_previous = keep(np.zeros((n, MSG))), keep(np.zeros(n), np.int32)
     return Packed(c, keep)
 
 
