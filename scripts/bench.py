@@ -13,7 +13,8 @@
    vessels: closed-loop time per step per vessel, and rollout's for the same model.
 4b. Python follower laws (the PD example of scripts/examples, the two baselines, and the
    paper's law itself run by the Python loop) on the paper scene, mujoco plant, native
-   forces, beside the native loop.
+   forces, beside the native loop; and the ten-vessel leader-frame wedge (a changing,
+   turning formation) in the native and the Python loop.
 5. Campaign throughput with 1 and 2 workers (random initial conditions).
 6. Rendering frames per second (scripts/bench_render.py).
 
@@ -141,6 +142,12 @@ def python_law_figures(quick: bool) -> dict:
     native = [simulation.run(scene, "mujoco") for _ in range(3)]
     rows["paper law, native loop"] = {"real_time_factor": scene.simulation.duration / min(r.wall_time for r in native),
                                       "loop": native[-1].loop, "engine": native[-1].engine}
+    wedge = load_scene(ROOT / "scenes" / "leader_frame_wedge.toml", ("simulation.duration_s=20",) if quick else ())
+    for label, law in (("leader-frame wedge, 10 vessels, native loop", None),
+                       ("leader-frame wedge, 10 vessels, paper law in Python", PaperInPython)):
+        results = [simulation.run(wedge, "mujoco", controller=law) for _ in range(2)]
+        rows[label] = {"real_time_factor": wedge.simulation.duration / min(r.wall_time for r in results),
+                       "loop": results[-1].loop, "engine": results[-1].engine}
     return rows
 
 
