@@ -208,18 +208,23 @@ def make_plant(scene: Scene, plant: str, engine: str = "auto") -> Plant:
     return MujocoPlant(spec, fluid=plant == "mujoco-fluid", engine=engine)
 
 
-def slots(scene: Scene, poses: np.ndarray) -> np.ndarray:
+def slots(scene: Scene, poses: np.ndarray, times: np.ndarray | None = None,
+          leader_heading0: float | None = None) -> np.ndarray:
     """(K, F, 2) p_bar_i = p_i + sum_j w_ij (p_j - p_i + d_ij) of every follower (8), m;
     with a time-varying formation, d_ij(t) in the leader's true reference frame (its
-    scheduled heading), not the relayed one a follower may hold."""
+    scheduled heading from ``leader_heading0``, default the leader's heading in
+    ``poses[0]``), not the relayed one a follower may hold. ``times``: of each pose row,
+    s (default the control instants from 0)."""
     index = {name: i for i, name in enumerate(scene.names)}
     out = np.empty(poses.shape[:1] + (len(scene.topology.order), 2))
-    times = np.arange(len(poses)) * scene.simulation.control_period
+    if times is None:
+        times = np.arange(len(poses)) * scene.simulation.control_period
     offsets = None
     if not scene.formation.constant:
         leader = scene.names.index(scene.leader.vessel)
         autopilot = LeaderAutopilot(scene.models[leader], scene.leader.schedule, scene.leader.autopilot_gain)
-        frames = [autopilot.frame(t, poses[0, leader, 2]) for t in times]
+        start = poses[0, leader, 2] if leader_heading0 is None else leader_heading0
+        frames = [autopilot.frame(t, start) for t in times]
         offsets = {name: np.array([link_offsets(scene.formation, scene.topology.neighbours(name), t, frame)[:, 0]
                                    for t, frame in zip(times, frames)]) for name in scene.topology.order}
     for f, name in enumerate(scene.topology.order):

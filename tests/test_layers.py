@@ -17,7 +17,7 @@ LAYERS = [  # lowest first; a module may import its own layer and those below
     {"simulation"},
     {"outputs"},
     {"campaigns"},
-    {"validation", "library", "cli", "__main__", "__init__"},
+    {"validation", "library", "gym", "cli", "__main__", "__init__"},
 ]
 
 

@@ -1,0 +1,174 @@
+"""A Gymnasium environment: an agent commands one or all followers of a scene.
+
+Install the extra: ``pip install 'formation-mj[rl]'``. The agent sees, for each follower
+it commands, exactly what a ``FollowerLaw`` gets (``formation_mj.control.interface``): its
+heading (as cos and sin), its body velocity, and for each link the relative position of
+the neighbour, the link's offset d_ij(t) and the neighbour's broadcast velocity and
+acceleration; never a global position. The broadcasts are those received at the previous
+control instant (the agent acts before its neighbours compute this instant's). The other
+followers run the scene's law; the leader its autopilot. Each step holds the action for
+one control period.
+
+Actions are normalised to [-1, 1] per input: ``tau = a * limit`` with the hull's actuator
+limits (10 m/s^2 and 10 rad/s^2 where it sets none). Reward per step:
+``-(sum_i |p_i - p_bar_i|^2 + input_weight * sum_i |a_i|^2)`` over the commanded followers
+(m^2; the second term dimensionless). An episode ends when
+the plant diverges or a commanded follower is ``max_error_m`` from its slot
+(terminated), or at the scene's duration (truncated).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from formation_mj import simulation
+from formation_mj.config.catalog import scene_path
+from formation_mj.config.scene import Scene, load_scene
+from formation_mj.control.broadcast import make_broadcast
+from formation_mj.control.interface import FollowerLaw, Observation
+from formation_mj.control.leader import LeaderAutopilot
+from formation_mj.control.network import NetworkController
+from formation_mj.errors import FormationError, PlantDiverged
+
+__all__ = ["FormationEnv"]
+
+DEFAULT_LIMITS = (10.0, 10.0)  # |tau1| m/s^2, |tau2| rad/s^2 where a hull sets no actuator limit
+
+
+class _Agent(FollowerLaw):
+    """A follower whose input is the agent's action; remembers what it observed."""
+
+    def __init__(self, setup) -> None:
+        super().__init__(setup)
+        self.action = np.zeros(2)
+        self.seen: Observation | None = None
+
+    def step(self, observation: Observation) -> np.ndarray:
+        self.seen = observation
+        return self.action
+
+
+class FormationEnv(gymnasium.Env):
+    """Followers of a scene commanded by an agent (module docstring).
+
+    Args:
+        scene: a Scene, a scene file or a shipped scene's name (default ``"paper_triangle"``).
+        followers: the followers the agent commands: ``"all"``, one name, or a list.
+        plant: ``"mujoco"`` (default) or ``"model"``.
+        start_noise_m: each reset moves every commanded follower's start by up to this much
+            on each axis, from the environment's seeded generator (0: the scene's start).
+        input_weight: the weight of the inputs in the reward.
+        max_error_m: an episode ends when a commanded follower is this far from its slot.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, scene: Scene | str | Path = "paper_triangle", followers: str | list[str] = "all", *,
+                 plant: str = "mujoco", start_noise_m: float = 0.0, input_weight: float = 0.01,
+                 max_error_m: float = 20.0):
+        self.base = scene if isinstance(scene, Scene) else load_scene(scene_path(str(scene)))
+        order = self.base.topology.order
+        names = list(order) if followers == "all" else [followers] if isinstance(followers, str) else list(followers)
+        unknown = [n for n in names if n not in order]
+        if unknown or not names:
+            raise FormationError(f"followers: unknown or none: {unknown or names} (followers: {', '.join(order)})")
+        self.commanded = tuple(names)
+        self.plant_name, self.start_noise, self.input_weight, self.max_error = plant, start_noise_m, input_weight, \
+            max_error_m
+        limits = dict(zip(self.base.names, self.base.input_limits))
+        self.limits = np.array([[x if np.isfinite(x) else d for x, d in zip(limits[n], DEFAULT_LIMITS)]
+                                for n in self.commanded])
+        # normalised: action a in [-1, 1] commands tau = a * limit (the hull's actuator limit, else DEFAULT_LIMITS)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2 * len(self.commanded),), dtype=np.float32)
+        self._sizes = [5 + 8 * len(self.base.topology.neighbours(n)) for n in self.commanded]
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(sum(self._sizes),), dtype=np.float32)
+        self._plant: Any = None  # a Plant, entered from reset to close
+
+    # -- Gymnasium API ---------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self.close()
+        scene = self.base
+        if self.start_noise:
+            import dataclasses
+
+            vessels = tuple(dataclasses.replace(v, position=tuple(np.add(v.position, self.np_random.uniform(
+                -self.start_noise, self.start_noise, 2)).tolist())) if v.name in self.commanded else v
+                for v in scene.vessels)
+            scene = dataclasses.replace(scene, vessels=vessels)
+        self.scene = scene
+        laws = simulation.follower_laws(scene, scene.law)
+        self.agents = {}
+        for name in self.commanded:
+            self.agents[name] = laws[name] = _Agent(scene.follower_setups()[name])
+        models = dict(zip(scene.names, scene.models))
+        autopilot = LeaderAutopilot(models[scene.leader.vessel], scene.leader.schedule, scene.leader.autopilot_gain)
+        self.network = NetworkController(scene.names, scene.models, scene.topology, autopilot, laws,
+                                         scene.simulation.control_period, scene.network, scene.formation)
+        self._plant = simulation.make_plant(scene, self.plant_name)
+        self._plant.__enter__()
+        self.k = 0
+        self.q, self.v = self._plant.state()
+        return self._observation(None), {}
+
+    def step(self, action):
+        action = np.clip(np.asarray(action, dtype=float).reshape(len(self.commanded), 2), -1.0, 1.0)
+        for name, a in zip(self.commanded, action):
+            self.agents[name].action = a * self.limits[self.commanded.index(name)]
+        h = self.scene.simulation.control_period
+        t = self.k * h
+        tau = self.network.step(t, self.q, self.v)
+        try:
+            self._plant.advance(tau, h)
+        except PlantDiverged as exc:
+            return self._observation(self.q * 0), -1e3, True, False, {"reason": str(exc)}
+        self.k += 1
+        self.q, self.v = self._plant.state()
+        errors = self._slot_errors()
+        reward = -float(np.sum(errors**2) + self.input_weight * np.sum(action**2))
+        terminated = bool(not np.all(np.isfinite(errors)) or np.max(errors) > self.max_error)
+        truncated = self.k >= self.scene.simulation.control_steps
+        return self._observation(None), reward, terminated, truncated, {"slot_errors_m": errors}
+
+    def close(self) -> None:
+        if self._plant is not None:
+            self._plant.__exit__(None, None, None)
+            self._plant = None
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _slot_errors(self) -> np.ndarray:
+        """|p_i - p_bar_i| of the commanded followers now, m."""
+        t = self.k * self.scene.simulation.control_period
+        slots = simulation.slots(self.scene, self.q[None], np.array([t]), self.network.autopilot.initial_heading)[0]
+        order = self.scene.topology.order
+        return np.array([np.linalg.norm(self.q[self.scene.names.index(n), :2] - slots[order.index(n)])
+                         for n in self.commanded])
+
+    def _observation(self, _unused) -> np.ndarray:
+        parts = []
+        t = self.k * self.scene.simulation.control_period
+        for name in self.commanded:
+            agent, i = self.agents[name], self.scene.names.index(name)
+            links = self.scene.topology.neighbours(name)
+            heading, v = self.q[i, 2], self.v[i]
+            if agent.seen is None:  # before any instant: each neighbour's zero-input message
+                messages = [make_broadcast(self.scene.models[self.scene.names.index(link.neighbour)],
+                                           self.q[self.scene.names.index(link.neighbour), 2],
+                                           self.v[self.scene.names.index(link.neighbour)], np.zeros(2))
+                            for link in links]
+            else:
+                messages = list(agent.seen.messages)
+            obs = Observation(t, heading, v, np.array([self.q[self.scene.names.index(link.neighbour), :2]
+                                                       - self.q[i, :2] for link in links]), messages)
+            offsets = agent.offsets(obs)
+            d = offsets[:, 0] if offsets is not None else np.array([link.offset for link in links], dtype=float)
+            row = [np.cos(heading), np.sin(heading), *v]
+            for n in range(len(links)):
+                row += [*obs.relative_positions[n], *d[n], *messages[n].velocity, *messages[n].acceleration]
+            parts.append(np.asarray(row, dtype=np.float64))
+        return np.concatenate(parts).astype(np.float32)
