@@ -194,8 +194,12 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     meta = {"campaign": campaign.name, "campaign_file": str(Path(campaign.path).resolve()), "runs": len(campaign),
             "plant": campaign.plant, "report_x": campaign.report_x, "report_x_label": campaign.x_label(),
             "parameters": list(campaign.parameter_names),
-            "identity": identity}
+            "identity": identity, "campaign_copy": "campaign.toml", "base_scene_copy": "base_scene.toml"}
     with _campaign_lock(out):
+        from formation_mj.outputs.provenance import provenance, write_campaign_copy
+
+        write_campaign_copy(campaign, out)  # the folder holds what made its records
+        meta["provenance"] = provenance("see each record", "see each record", args.command_line)
         meta_path = out / "campaign.json"
         held = _held_identity(meta_path)
         if held == "":  # damaged or from before identities: each record's own fingerprint still decides

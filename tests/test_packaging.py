@@ -141,3 +141,20 @@ def test_the_wheel_carries_the_scenes_and_runs_them_from_an_empty_folder(tmp_pat
     summary = json.loads((empty / "out" / "summary.json").read_text())
     assert "_data/scenes/paper_triangle.toml" in summary["scene_source"]
     assert (empty / "out" / "scene.toml").is_file() and summary["provenance"]["versions"]["formation-mj"]
+
+
+def test_a_campaign_folder_holds_its_campaign_and_base_scene_and_resumes_from_them(tmp_path):
+    campaign = tmp_path / "tiny.toml"
+    campaign.write_text(f'name = "tiny"\nbase = "{PAPER_SCENE}"\nplant = "model"\nreplicates = 2\n'
+                        '[set]\n"simulation.duration_s" = 0.3\n'
+                        '[[grid]]\nname = "law"\nkeys = ["controller.law"]\nvalues = ["paper", "los"]\n')
+    out = tmp_path / "out"
+    assert main(["campaign", str(campaign), "--out", str(out), "--quiet"]) == 0
+    assert (out / "campaign.toml").is_file() and (out / "base_scene.toml").is_file()
+    assert sorted(p.name for p in (out / "hulls").iterdir()) == ["linear.xml", "nonlinear.xml"]
+    meta = json.loads((out / "campaign.json").read_text())
+    assert meta["provenance"]["versions"]["mujoco"] and "campaign" in meta["provenance"]["command"]
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "records").iterdir()}
+    campaign.unlink()  # the original is gone: the folder's copies are enough
+    assert main(["campaign", str(out / "campaign.toml"), "--out", str(out), "--quiet"]) == 0
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "records").iterdir()} == before  # every record reused

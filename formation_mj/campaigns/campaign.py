@@ -172,11 +172,18 @@ class Campaign:
         import json
 
         data = self.scene_data(self.run(index))
-        hulls = {name: _file_digest(self.base.parent / str(table.get("mjcf", "")))
-                 for name, table in sorted(data.get("vessel_types", {}).items()) if isinstance(table, dict)}
-        law = data.get("controller", {}).get("law") if isinstance(data.get("controller"), dict) else None
-        module = str(law).rpartition(":")[0] if isinstance(law, str) else ""
-        law_file = _file_digest(self.base.parent / module) if module.endswith(".py") else None  # a file's law: its code
+        hulls = {}
+        for name, table in sorted(data.get("vessel_types", {}).items()):
+            if isinstance(table, dict):  # a hull counts by its content, not by where it lies (copies resume)
+                hulls[name] = _file_digest(self.base.parent / str(table.get("mjcf", "")))
+                table.pop("mjcf", None)
+        controller = data.get("controller") if isinstance(data.get("controller"), dict) else {}
+        law = controller.get("law")
+        module, _, attribute = str(law).rpartition(":") if isinstance(law, str) else ("", "", "")
+        law_file = None
+        if module.endswith(".py"):  # a file's law: its code and class, not its path
+            law_file = _file_digest(self.base.parent / module)
+            controller["law"] = f"file:{attribute}"
         content = {"scene": data, "hulls": hulls, "law_file": law_file, "plant": self.plant, "versions": _versions()}
         return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()
 

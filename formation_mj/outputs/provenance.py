@@ -19,7 +19,7 @@ from formation_mj.config.scene import Scene
 from formation_mj.errors import OutputError
 from formation_mj.outputs.output import atomic_write_bytes
 
-__all__ = ["provenance", "write_scene_copy", "versions", "SCENE_COPY"]
+__all__ = ["provenance", "write_scene_copy", "write_campaign_copy", "versions", "SCENE_COPY"]
 
 SCENE_COPY = "scene.toml"  # the effective scene in a run folder
 HULLS = "hulls"  # its hull files
@@ -86,7 +86,8 @@ def write_scene_copy(scene: Scene, folder: Path, name: str = SCENE_COPY) -> Path
                 source = (base / table["mjcf"]).resolve()
                 target = folder / HULLS / f"{type_name}{source.suffix or '.xml'}"
                 target.parent.mkdir(exist_ok=True)
-                shutil.copyfile(source, target)
+                if not (target.exists() and target.samefile(source)):  # a copy written from its own copy
+                    shutil.copyfile(source, target)
                 table["mjcf"] = f"{HULLS}/{target.name}"
         controller = data.get("controller", {})
         law = controller.get("law") if isinstance(controller, dict) else None
@@ -95,7 +96,8 @@ def write_scene_copy(scene: Scene, folder: Path, name: str = SCENE_COPY) -> Path
             source = (base / module).resolve()
             target = folder / LAWS / source.name
             target.parent.mkdir(exist_ok=True)
-            shutil.copyfile(source, target)
+            if not (target.exists() and target.samefile(source)):
+                shutil.copyfile(source, target)
             controller["law"] = f"{LAWS}/{source.name}:{attribute}"
     except OSError as exc:
         raise OutputError(f"{folder}: cannot copy the scene's files: {exc.strerror or exc}") from None
@@ -105,3 +107,22 @@ def write_scene_copy(scene: Scene, folder: Path, name: str = SCENE_COPY) -> Path
     path = folder / name
     atomic_write_bytes(path, (header + tomli_w.dumps(data)).encode())
     return path
+
+
+def write_campaign_copy(campaign, folder: Path) -> None:
+    """Write ``folder/campaign.toml`` (the campaign file, its ``base`` pointing at the copy)
+    and ``folder/base_scene.toml`` (the base scene with its hull files, as for a run), so
+    the folder says what made its records and ``formation-mj campaign folder/campaign.toml
+    --out folder`` resumes it from the copies.
+
+    Raises:
+        OutputError: a file cannot be written or copied.
+    """
+    from formation_mj.config.scene import parse_scene, read_scene_data
+
+    base = parse_scene(read_scene_data(campaign.base), str(campaign.base), force=True)
+    write_scene_copy(base, folder, "base_scene.toml")
+    data = read_scene_data(campaign.path)
+    data["base"] = "base_scene.toml"
+    header = f"# The campaign of this folder: {campaign.path}, its base scene copied beside it.\n"
+    atomic_write_bytes(folder / "campaign.toml", (header + tomli_w.dumps(data)).encode())
