@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import enum
 import time as clock
@@ -274,7 +275,11 @@ def run(
     """
     spec = law_spec(scene, controller, parameters)
     if spec.factory is PaperLaw and "gains" in spec.parameters:  # the C loop reads the scene's gains
-        scene = dataclasses.replace(scene, gains=spec.parameters["gains"])
+        gains = spec.parameters["gains"]
+        data = copy.deepcopy(scene.data)  # and a run folder's scene.toml must say which ran
+        data.setdefault("controller", {}).update({("target_filter_s" if f.name == "target_filter" else f.name):
+                                                  getattr(gains, f.name) for f in dataclasses.fields(gains)})
+        scene = dataclasses.replace(scene, gains=gains, data=data)
         spec = dataclasses.replace(spec, parameters={})
     network = network_controller(scene, spec)
     first = next(iter(network.laws.values()), None)

@@ -158,3 +158,16 @@ def test_a_campaign_folder_holds_its_campaign_and_base_scene_and_resumes_from_th
     campaign.unlink()  # the original is gone: the folder's copies are enough
     assert main(["campaign", str(out / "campaign.toml"), "--out", str(out), "--quiet"]) == 0
     assert {p.name: p.stat().st_mtime_ns for p in (out / "records").iterdir()} == before  # every record reused
+
+
+def test_a_law_or_gains_chosen_in_python_are_what_the_folders_scene_copy_says(tmp_path):
+    scene = load_scene(PAPER_SCENE, ("simulation.duration_s=0.3",))
+    los = simulation.run(scene, "model", controller="los", parameters={"k_s": 0.8})
+    fm.write_run(los, tmp_path / "los")
+    copy = load_scene(tmp_path / "los" / "scene.toml")
+    assert copy.law.name == "los" and copy.law.parameters == {**los.law_parameters}
+    np.testing.assert_array_equal(simulation.run(copy, "model").trajectory.poses, los.trajectory.poses)
+    gains = fm.Gains(k1=4.0, yaw_law="literal")
+    paper = simulation.run(scene, "model", controller="paper", parameters={"gains": gains})
+    fm.write_run(paper, tmp_path / "paper")
+    assert load_scene(tmp_path / "paper" / "scene.toml").gains == gains

@@ -70,15 +70,27 @@ def provenance(engine: str, loop: str, command: list[str] | None = None) -> dict
     return out
 
 
-def write_scene_copy(scene: Scene, folder: Path, name: str = SCENE_COPY) -> Path:
+def write_scene_copy(scene: Scene, folder: Path, name: str = SCENE_COPY,
+                     law: tuple[str, dict] | None = None) -> Path:
     """Write ``folder/name``: the scene as it ran (its file with every override applied),
     with each hull file copied to ``folder/hulls`` and a law file to ``folder/laws``, and
     the paths in the copy pointing at them. Loading the copy gives the same scene.
+
+    ``law``: the law that ran and its parameters, where a caller chose it in Python
+    (``run(controller=...)``) instead of the scene: the copy then names it.
 
     Raises:
         OutputError: a file cannot be written or copied.
     """
     data = copy.deepcopy(scene.data)
+    note = ""
+    if law is not None and law[0] != scene.law.name:
+        controller = data.setdefault("controller", {})
+        controller["law"] = law[0]
+        if law[0] != "paper":
+            controller["parameters"] = dict(law[1])
+        note = (f"# The law {law[0]} was chosen in Python, not by the scene file: this copy names it, and loads "
+                "where it can be imported.\n")
     base = Path(scene.path).resolve().parent
     try:
         for type_name, table in data.get("vessel_types", {}).items():
@@ -105,7 +117,13 @@ def write_scene_copy(scene: Scene, folder: Path, name: str = SCENE_COPY) -> Path
               + (f" with --set {' --set '.join(scene.overrides)}" if scene.overrides else "")
               + f"; its files copied beside it ({HULLS}/, {LAWS}/).\n")
     path = folder / name
-    atomic_write_bytes(path, (header + tomli_w.dumps(data)).encode())
+    try:
+        text = tomli_w.dumps(data)
+    except (TypeError, ValueError):  # parameters TOML cannot hold (None, objects): summary.json has them
+        data.get("controller", {}).pop("parameters", None)
+        note += "# Its parameters are not TOML values: see summary.json, controller.parameters.\n"
+        text = tomli_w.dumps(data)
+    atomic_write_bytes(path, (header + note + text).encode())
     return path
 
 

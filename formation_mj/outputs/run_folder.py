@@ -43,7 +43,7 @@ def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_
     summary["provenance"] = provenance(result.engine, result.loop, command)
     output.write_json(out / "summary.json", summary)
     output.write_npz(out / "trajectory.npz", result.trajectory.arrays())
-    write_scene_copy(scene, out)
+    write_scene_copy(scene, out, law=(result.law, result.law_parameters))
     law = "" if result.law == "paper" else f", law {result.law}"
     traj, f = result.trajectory, figures
     models = scene.models
