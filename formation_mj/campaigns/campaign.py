@@ -177,7 +177,7 @@ class Campaign:
             if isinstance(table, dict):  # a hull counts by its content, not by where it lies (copies resume)
                 hulls[name] = _file_digest(self.base.parent / str(table.get("mjcf", "")))
                 table.pop("mjcf", None)
-        controller = data.get("controller") if isinstance(data.get("controller"), dict) else {}
+        controller: dict = data["controller"] if isinstance(data.get("controller"), dict) else {}
         law = controller.get("law")
         module, _, attribute = str(law).rpartition(":") if isinstance(law, str) else ("", "", "")
         law_file = None

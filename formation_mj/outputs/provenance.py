@@ -11,7 +11,9 @@ import shutil
 import subprocess
 import sys
 from importlib import metadata
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import tomli_w
 
@@ -71,7 +73,7 @@ def provenance(engine: str, loop: str, command: list[str] | None = None) -> dict
 
 
 def write_scene_copy(scene: Scene, folder: Path, name: str = SCENE_COPY,
-                     law: tuple[str, dict] | None = None) -> Path:
+                     law: tuple[str, Mapping[str, Any]] | None = None) -> Path:
     """Write ``folder/name``: the scene as it ran (its file with every override applied),
     with each hull file copied to ``folder/hulls`` and a law file to ``folder/laws``, and
     the paths in the copy pointing at them. Loading the copy gives the same scene.
