@@ -25,13 +25,14 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from formation_mj.config.scene import Scene
-from formation_mj.outputs.metrics import MANY_FOLLOWERS
 from formation_mj.plants.mjcf import CompiledScene, compile_scene, vessel_rgba
 from formation_mj.simulation import Trajectory
 
 __all__ = ["VideoOptions", "FrameRenderer", "render_video", "CAMERAS"]
 
 CAMERAS = ("follow", "overview", "top")
+CAPTION_FOLLOWERS = 6  # beyond this many followers the caption gives the worst and the median (a panel of
+                       # ten rows covers a third of a 640x360 frame)
 TRAIL_TURN_RAD = 0.05  # a trail vertex wherever the path has turned this much since the last one
 TRAIL_MAX_GAP_M = 2.0  # ... or run this far (every vertex is a line geom, which costs render time)
 SLOT_RADIUS_M = 0.08
@@ -232,7 +233,7 @@ class FrameRenderer:
         white = np.array([255.0, 255.0, 255.0])
         rows = [(f"t = {t:6.2f} s", white)]
         errors = self.traj.formation_error[k]
-        if len(self._followers) > MANY_FOLLOWERS:  # a large fleet: the worst follower and the median
+        if len(self._followers) > CAPTION_FOLLOWERS:  # many: the worst follower and the median
             worst = int(np.nanargmax(errors)) if np.isfinite(errors).any() else 0
             i = self._followers[worst]
             rows.append((f"largest |p - p_bar| = {errors[worst]:.3f} m ({self.traj.names[i]})", 255.0 * self._rgba[i, :3]))
