@@ -114,7 +114,7 @@ class FormationEnv(gymnasium.Env):
         self._plant.__enter__()
         self.k = 0
         self.q, self.v = self._plant.state()
-        return self._observation(None), {}
+        return self._observation(), {}
 
     def step(self, action):
         action = np.clip(np.asarray(action, dtype=float).reshape(len(self.commanded), 2), -1.0, 1.0)
@@ -126,14 +126,14 @@ class FormationEnv(gymnasium.Env):
         try:
             self._plant.advance(tau, h)
         except PlantDiverged as exc:
-            return self._observation(self.q * 0), -1e3, True, False, {"reason": str(exc)}
+            return self._observation(), -1e3, True, False, {"reason": str(exc)}  # the last trusted state
         self.k += 1
         self.q, self.v = self._plant.state()
         errors = self._slot_errors()
         reward = -float(np.sum(errors**2) + self.input_weight * np.sum(action**2))
         terminated = bool(not np.all(np.isfinite(errors)) or np.max(errors) > self.max_error)
         truncated = self.k >= self.scene.simulation.control_steps
-        return self._observation(None), reward, terminated, truncated, {"slot_errors_m": errors}
+        return self._observation(), reward, terminated, truncated, {"slot_errors_m": errors}
 
     def close(self) -> None:
         if self._plant is not None:
@@ -149,7 +149,7 @@ class FormationEnv(gymnasium.Env):
         return np.array([np.linalg.norm(self.q[self.scene.names.index(n), :2] - slots[order.index(n)])
                          for n in self.commanded])
 
-    def _observation(self, _unused) -> np.ndarray:
+    def _observation(self) -> np.ndarray:
         parts = []
         t = self.k * self.scene.simulation.control_period
         for name in self.commanded:

@@ -150,6 +150,7 @@ class RunResult:
     law_parameters: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     loop: str = "python"  # where the control loop ran: "native" (fleet.c's fm_run) or "python"
     contacts: tuple[int, float] | None = None  # hull contacts begun, and time in contact s ([mujoco] collisions)
+    law_origin: str = ""  # where the law's class was found (module:Class and its file)
 
 
 ControllerChoice = Union[str, LawSpec, type, None]
@@ -175,15 +176,8 @@ def law_spec(scene: Scene, controller: ControllerChoice = None, parameters: Mapp
 
 
 def follower_laws(scene: Scene, spec: LawSpec) -> dict[str, FollowerLaw]:
-    """One instance of the law per follower (the paper's law takes the scene's gains,
-    unless ``spec.parameters`` names ``gains``)."""
-    laws = {}
-    for name, setup in scene.follower_setups().items():
-        parameters = dict(spec.parameters)
-        if spec.factory is PaperLaw:
-            parameters.setdefault("gains", scene.gains)
-        laws[name] = spec.factory(setup, **parameters)
-    return laws
+    """One instance of the law per follower (``Scene.build_laws``)."""
+    return scene.build_laws(spec)
 
 
 def network_controller(scene: Scene, spec: LawSpec | None = None) -> NetworkController:
@@ -330,7 +324,7 @@ def run(
         extras={key[len("extra_"):]: value for key, value in rec.items() if key.startswith("extra_")},
     )
     return RunResult(scene, plant, trajectory, wall, diverged, reason, forces, note, setup, spec.name,
-                     law_parameters, "native" if c_loop else "python", contacts)
+                     law_parameters, "native" if c_loop else "python", contacts, spec.origin)
 
 
 def _run_python(engine, network, rec, scene, report_every, progress) -> tuple[bool, str, int]:

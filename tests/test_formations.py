@@ -97,10 +97,11 @@ def test_the_shipped_wedge_stays_behind_the_leader_through_the_turn():
 
 
 def test_the_frame_is_relayed_down_a_chain_with_delay():
-    """vessel2 hears only vessel1 (a chain): the leader's frame reaches it relayed, and a
-    broadcast delay delays it."""
+    """vessel2 hears only vessel1 (a chain): the leader's frame reaches vessel1 delayed by
+    the broadcast delay, and vessel1 relays what it received."""
     def edit(d):
         d["simulation"]["duration_s"] = 1.0
+        d["leader"]["segments"][0]["yaw_rate_deg_s"] = -10.0  # the frame turns: its instants differ
         d["network"] = {"delay_steps": 5}
         d["links"] = [{"follower": "vessel1", "neighbour": "vessel0", "weight": 1.0},
                       {"follower": "vessel2", "neighbour": "vessel1", "weight": 1.0}]
@@ -112,9 +113,12 @@ def test_the_frame_is_relayed_down_a_chain_with_delay():
     v = np.zeros((3, 3))
     for k in range(12):
         network.step(k * 0.01, q, v)
-    sent = network._previous
-    assert sent["vessel0"].frame is not None and sent["vessel1"].frame is not None
-    assert sent["vessel1"].frame[0] == pytest.approx(math.pi / 2)
+    sent = network._previous  # what each sent at instant 11
+    autopilot = fm.control.leader.LeaderAutopilot(scene.models[0], scene.leader.schedule, scene.leader.autopilot_gain)
+    np.testing.assert_allclose(sent["vessel0"].frame, autopilot.frame(0.11, q[0, 2]), rtol=0, atol=1e-15)
+    # vessel1 heard, at instant 11, the leader's message of instant 11 - 5 = 6, and relays its frame
+    np.testing.assert_allclose(sent["vessel1"].frame, autopilot.frame(0.06, q[0, 2]), rtol=0, atol=1e-15)
+    assert sent["vessel1"].frame[1] != pytest.approx(sent["vessel0"].frame[1], abs=1e-9)
 
 
 @pytest.mark.parametrize("edit, key, problem", [

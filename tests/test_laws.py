@@ -162,7 +162,9 @@ def test_a_law_from_a_file_beside_the_scene_runs_from_the_command_line(tmp_path,
     path = _scene_with_law_file(tmp_path, "laws/mine.py:Hold", {"surge": 0.2})
     assert main(["run", str(path), "--plant", "model", "--out", str(tmp_path / "out"), "--quiet"]) == 0
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["controller"] == {"law": "laws/mine.py:Hold", "parameters": {"surge": 0.2}}
+    assert {k: summary["controller"][k] for k in ("law", "parameters")} == {"law": "laws/mine.py:Hold",
+                                                                           "parameters": {"surge": 0.2}}
+    assert summary["controller"]["source"].endswith(f"mine.py)") and "Hold" in summary["controller"]["source"]
     traj = np.load(tmp_path / "out" / "trajectory.npz")
     np.testing.assert_allclose(traj["inputs"][:-1, 1:, 0], 0.2)
     assert main(["render", str(tmp_path / "out"), "--width", "160", "--height", "96", "--quiet"]) == 0

@@ -156,6 +156,19 @@ class Scene:
     # the parsed TOML the scene was built from, overrides applied (what a run folder copies)
     data: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
+    def build_laws(self, spec: LawSpec | None = None) -> dict:
+        """One instance of a law (default the scene's) per follower, by name: ``Law(setup,
+        **parameters)``; the paper's law takes the scene's gains unless ``spec.parameters``
+        names ``gains``."""
+        spec = spec or self.law
+        laws = {}
+        for name, setup in self.follower_setups().items():
+            parameters = dict(spec.parameters)
+            if spec.factory is PaperLaw:
+                parameters.setdefault("gains", self.gains)
+            laws[name] = spec.factory(setup, **parameters)
+        return laws
+
     def follower_setups(self) -> dict[str, FollowerSetup]:
         """What each follower knows before it starts (``FollowerSetup``), by name, in ``Topology.order``."""
         models = dict(zip(self.names, self.models))
@@ -627,22 +640,17 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
 def _check_law(scene: Scene, table: TomlTable) -> None:
     """Build the scene's law for every follower once, so bad parameters fail at load."""
     law = scene.law
-    for name, setup in scene.follower_setups().items():
-        parameters = dict(law.parameters)
+    try:
+        scene.build_laws()
+    except ParameterError as exc:
         if law.factory is PaperLaw:
-            parameters["gains"] = scene.gains
-        try:
-            law.factory(setup, **parameters)
-        except ParameterError as exc:
-            if law.factory is PaperLaw:
-                key = {"target_filter": "target_filter_s"}.get(exc.field or "", exc.field)
-                raise table.error(exc.problem, key) from None
-            where = f"parameters.{exc.field}" if exc.field else "parameters"
-            raise table.error(f"{exc.problem} (follower {name})", where) from None
-        except TypeError as exc:  # e.g. an unexpected keyword argument
-            raise table.error(f"{law.name}: {exc}", "parameters") from None
-        except Exception as exc:  # the user's constructor failed: one line, named
-            raise table.error(f"{law.name} could not be built for {name}: {type(exc).__name__}: {exc}", "law") from None
+            key = {"target_filter": "target_filter_s"}.get(exc.field or "", exc.field)
+            raise table.error(exc.problem, key) from None
+        raise table.error(exc.problem, f"parameters.{exc.field}" if exc.field else "parameters") from None
+    except TypeError as exc:  # e.g. an unexpected keyword argument
+        raise table.error(f"{law.name}: {exc}", "parameters") from None
+    except Exception as exc:  # the user's constructor failed: one line, named
+        raise table.error(f"{law.name} could not be built: {type(exc).__name__}: {exc}", "law") from None
 
 
 _INDEXED = re.compile(r"^([A-Za-z0-9_-]+)\[(\d+)\]$")

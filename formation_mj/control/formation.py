@@ -115,25 +115,6 @@ class Formation:
             previous = d
         return out
 
-    def slot(self, name: str, t: float) -> np.ndarray:
-        """(4, 2): a vessel's slot relative to the leader and its derivatives, in the formation's frame."""
-        out = np.zeros((4, 2))
-        previous = None
-        for shape in self.shapes:
-            s = np.asarray(shape.slots[name], dtype=float)
-            if previous is None:
-                out[0] = s
-            else:
-                b = blend((t - shape.start) / self.transition)
-                for k in range(4):
-                    out[k] += (s - previous) * b[k] / self.transition**k
-            previous = s
-        return out
-
-    def shape_index(self, t: float) -> int:
-        """Index of the shape whose change has begun by time t."""
-        return max([k for k, shape in enumerate(self.shapes) if shape.start <= t] or [0])
-
 
 def rotate_offsets(body: np.ndarray, frame: Sequence[float]) -> np.ndarray:
     """d and its derivatives (4, 2) from the body-frame offset's (4, 2) and the frame

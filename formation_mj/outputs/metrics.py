@@ -119,7 +119,7 @@ def summarize(result: RunResult) -> dict:
         "scene_file": str(Path(scene.path).resolve()),
         "scene_overrides": list(scene.overrides),
         "plant": result.plant,
-        "controller": {"law": result.law, "parameters": result.law_parameters},
+        "controller": {"law": result.law, "parameters": result.law_parameters, "source": result.law_origin or None},
         "engine": result.engine,
         "loop": result.loop,
         "engine_note": result.engine_note or None,
