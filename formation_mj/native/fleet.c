@@ -272,7 +272,8 @@ static void rotate_offsets(const double b[8], const double frame[4], double d[8]
     d[2 * r] = in[2 * r] * cs - in[2 * r + 1] * sn, d[2 * r + 1] = in[2 * r] * sn + in[2 * r + 1] * cs;
 }
 
-// formation.received_frame of follower f's messages; returns whether any carries one
+// formation.received_frame of follower f's messages (their slots [7]-[11], fleet.h FM_SIZES);
+// returns whether any carries one
 static int received_frame(const fm_loop* c, int f, const double* msgs, double out[4]) {
   double total = 0, first = 0, sum[4] = {0, 0, 0, 0};
   int any = 0;
@@ -290,7 +291,7 @@ static int received_frame(const fm_loop* c, int f, const double* msgs, double ou
   return any;
 }
 
-// broadcast.make_broadcast: heading, velocity (2), acceleration (2), jerk (2)
+// broadcast.make_broadcast: slots [0]-[6] of a message (fleet.h FM_SIZES); the frame's [7]-[11] are the caller's
 static void broadcast(const fm_loop* c, int i, double heading, const double v[3], const double tau[2],
                       double msg[7]) {
   double vdot[3], J[9], vddot[3];
@@ -355,28 +356,50 @@ static int feasible_motion(const fm_loop* c, int i, double heading, const double
   return FM_OK;
 }
 
-// controller.FollowerController.step for follower f (vessel i); writes its record row
-static int follower(fm_loop* c, int f, double t, const double* frame, const double* q, const double* v,
-                    const double* rel, const double* msgs, double tau[2],
-                    double z_out[3], double err_out[3], double* psi_out, unsigned char* low_out,
-                    double* detail) {
-  int i = c->order[f];
-  double heading = q[3 * i + 2];
-  const double* vi = v + 3 * i;
-  // reference.ReferenceGenerator.update
-  double error[2] = {0, 0}, vel[2] = {0, 0}, acc[2] = {0, 0}, jerk[2] = {0, 0};
+// One follower at one control instant: what follower() is given, then what its steps compute
+// in turn (reference.Reference, then controller.error_terms)
+typedef struct {
+  int f, i;              // follower f (breadth-first order) is vessel i = c->order[f]
+  double t, heading;     // the instant, s; own theta_i, rad
+  const double* v;       // (3,) own body velocity
+  const double* frame;   // (4,) the received formation frame (received_frame); NULL: none
+  const double* rel;     // (links, 2) p_j - p_i on each of f's links, m
+  const double* msgs;    // (links, FM_MSG) the message heard on each link
+  double error[2], vel[2], acc[2], jerk[2];  // the position error (8) and p_bar's derivatives
+  double th_bar, vbar[2], wb, vbd[2], wbd;   // theta_bar, and feasible_motion's (12)-(13)
+  int active;                                // the low-speed treatment was active
+  double z[3], psi, drift[2];                // z (14), Psi (21), tau - u of (18)-(19)
+} follower_instant;
+
+// This instant's outputs: tau (n, 2), and the record's rows z, errors (nf, 3), psi, low_speed (nf,)
+typedef struct {
+  double *tau, *z, *err, *psi;
+  unsigned char* low;
+} instant_out;
+
+// formation.link_offsets for link l: d_ij(t) and its three derivatives, (4, 2) (Remark 2)
+static void link_offsets(const fm_loop* c, int l, double t, const double* frame, double d[8]) {
+  double constant[8] = {c->offset[2 * l], c->offset[2 * l + 1], 0, 0, 0, 0, 0, 0};
+  memcpy(d, constant, sizeof(double) * 8);
+  if (c->timevarying) {
+    double b[8], none[4] = {0, 0, 0, 0};
+    body_offset(c, l, t, b);
+    if (c->leader_frame) rotate_offsets(b, frame ? frame : none, d);
+    else memcpy(d, b, sizeof(double) * 8);
+  }
+}
+
+// reference.ReferenceGenerator.update's sums over the links: the error (8), p_bar's velocity, acceleration, jerk
+static void neighbour_terms(const fm_loop* c, follower_instant* st) {
+  int f = st->f;
+  double *error = st->error, *vel = st->vel, *acc = st->acc, *jerk = st->jerk;
+  for (int k = 0; k < 2; k++) error[k] = vel[k] = acc[k] = jerk[k] = 0;
   for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {
-    double w = c->weight[l];
-    const double* msg = msgs + FM_MSG * (l - c->link_start[f]);
-    double d[8] = {c->offset[2 * l], c->offset[2 * l + 1], 0, 0, 0, 0, 0, 0};
-    if (c->timevarying) {  // formation.link_offsets: d_ij(t) and three derivatives (Remark 2)
-      double b[8], none[4] = {0, 0, 0, 0};
-      body_offset(c, l, t, b);
-      if (c->leader_frame) rotate_offsets(b, frame ? frame : none, d);
-      else memcpy(d, b, sizeof(double) * 8);
-    }
+    double w = c->weight[l], d[8];
+    const double* msg = st->msgs + FM_MSG * (l - c->link_start[f]);
+    link_offsets(c, l, st->t, st->frame, d);
     for (int k = 0; k < 2; k++) {
-      error[k] -= w * (rel[2 * (l - c->link_start[f]) + k] + d[k]);
+      error[k] -= w * (st->rel[2 * (l - c->link_start[f]) + k] + d[k]);
       vel[k] += w * msg[1 + k];
       acc[k] += w * msg[3 + k];
       jerk[k] += w * msg[5 + k];
@@ -384,29 +407,48 @@ static int follower(fm_loop* c, int f, double t, const double* frame, const doub
     if (c->timevarying)
       for (int k = 0; k < 2; k++) vel[k] += w * d[2 + k], acc[k] += w * d[4 + k], jerk[k] += w * d[6 + k];
   }
-  if (!c->theta_set[f]) {  // ReferenceGenerator._initial_heading
-    double th = heading;
-    int chosen = c->initial_heading == FM_HEADING_own;
-    if (c->initial_heading == FM_HEADING_motion) {
-      if (hypot(vel[0], vel[1]) > c->sigma) th = lift(atan2(vel[1], vel[0]), heading), chosen = 1;
-      else if (hypot(acc[0], acc[1]) > 1e-9) th = lift(atan2(acc[1], acc[0]), heading), chosen = 1;
-    }
-    if (!chosen) {  // broadcast.weighted_heading
-      double s = 0, co = 0;
-      for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {
-        const double* msg = msgs + FM_MSG * (l - c->link_start[f]);
-        s += c->weight[l] * sin(msg[0]);
-        co += c->weight[l] * cos(msg[0]);
-      }
-      th = lift((s || co) ? atan2(s, co) : heading, heading);
-    }
-    c->theta_bar[f] = th, c->theta_set[f] = 1;
+}
+
+// broadcast.weighted_heading of the headings heard, lifted next to the own heading
+static double weighted_heading(const fm_loop* c, const follower_instant* st) {
+  double s = 0, co = 0;
+  for (int l = c->link_start[st->f]; l < c->link_start[st->f + 1]; l++) {
+    const double* msg = st->msgs + FM_MSG * (l - c->link_start[st->f]);
+    s += c->weight[l] * sin(msg[0]);
+    co += c->weight[l] * cos(msg[0]);
   }
-  double th_bar = c->theta_bar[f], vbar[2], wb, vbd[2], wbd;
-  int active;
-  if (feasible_motion(c, i, th_bar, vel, acc, jerk, vbar, &wb, vbd, &wbd, &active)) return FM_SPEED_SINGULAR;
-  c->last[2 * f] = wb, c->last[2 * f + 1] = wbd;
-  // controller.error_terms
+  return lift((s || co) ? atan2(s, co) : st->heading, st->heading);
+}
+
+// reference.ReferenceGenerator._initial_heading: theta_bar(0)
+static double initial_heading(const fm_loop* c, const follower_instant* st) {
+  double heading = st->heading;
+  const double *vel = st->vel, *acc = st->acc;
+  if (c->initial_heading == FM_HEADING_own) return heading;
+  if (c->initial_heading == FM_HEADING_motion) {
+    if (hypot(vel[0], vel[1]) > c->sigma) return lift(atan2(vel[1], vel[0]), heading);
+    if (hypot(acc[0], acc[1]) > 1e-9) return lift(atan2(acc[1], acc[0]), heading);
+  }
+  return weighted_heading(c, st);
+}
+
+// reference.ReferenceGenerator.update: the reference now; FM_SPEED_SINGULAR as feasible_motion
+static int reference_update(fm_loop* c, follower_instant* st) {
+  int f = st->f;
+  neighbour_terms(c, st);
+  if (!c->theta_set[f]) c->theta_bar[f] = initial_heading(c, st), c->theta_set[f] = 1;
+  st->th_bar = c->theta_bar[f];
+  if (feasible_motion(c, st->i, st->th_bar, st->vel, st->acc, st->jerk, st->vbar, &st->wb, st->vbd, &st->wbd,
+                      &st->active))
+    return FM_SPEED_SINGULAR;
+  c->last[2 * f] = st->wb, c->last[2 * f + 1] = st->wbd;
+  return FM_OK;
+}
+
+// controller.error_terms: z (14), Psi (21) and the drift of (18)-(19)
+static void error_terms(const fm_loop* c, follower_instant* st) {
+  const double *vi = st->v, *vel = st->vel, *error = st->error, *vbar = st->vbar, *vbd = st->vbd;
+  double heading = st->heading, th_bar = st->th_bar, wb = st->wb, wbd = st->wbd;
   double vx = vi[0], vy = vi[1], w = vi[2];
   double cs = cos(heading), sn = sin(heading);
   double pdot[2] = {cs * vx - sn * vy, sn * vx + cs * vy};
@@ -418,42 +460,90 @@ static int follower(fm_loop* c, int f, double t, const double* frame, const doub
   double g[2] = {cs * (lam[0] * dv[0]) + sn * (lam[1] * dv[1]), -sn * (lam[0] * dv[0]) + cs * (lam[1] * dv[1])};
   double ce = cos(e_theta), se = sin(e_theta);
   double a = vbd[0] - wb * vbar[1], b = vbd[1] + wb * vbar[0], fv[3];
-  body_acceleration(&c->nominal, i, vi, fv);
+  body_acceleration(&c->nominal, st->i, vi, fv);
   double psi = w * vx + se * a - ce * b + g[1] + fv[1];
   double drift[2] = {w * vy + ce * a + se * b - g[0] - fv[0], wbd - c->lambda3 * (w - wb) - fv[2]};
-  double u2;
-  if (c->yaw_law == FM_YAW_backstepping) {  // controller.yaw_target and the filter of FollowerController.step
-    const double* mi = c->nominal.m + 3 * i;
-    double slope_b = (1.0 - mi[0] / mi[1]) * vx, psi0 = psi - slope_b * z[2], A = c->target_bound;
-    double x = slope_b * (psi0 + c->sway_gain * z[1]) / ((slope_b * slope_b + c->slope_scale * c->slope_scale) * A);
-    double alpha = -A * tanh(x);
-    if (!c->target_set[f]) c->target[f] = alpha, c->target_set[f] = 1;
-    double target = c->target[f], rate = (alpha - target) / c->target_filter;
-    u2 = rate - c->k3 * (z[2] - target) - c->k2 * slope_b * z[1];
-    c->target[f] = target + c->period * rate;
-  } else {  // controller.FollowerController.yaw_feedback
-    double cross = psi * z[1], den = z[2] * z[2];
-    if (c->yaw_law == FM_YAW_bounded) {
-      den += c->epsilon * c->epsilon;
-      if (c->psi_ratio_bound) den += (psi / c->psi_ratio_bound) * (psi / c->psi_ratio_bound);
-      if (c->yaw_gain_bound) den += c->k2 * fabs(cross) / c->yaw_gain_bound;
-    }
-    if (den == 0.0) {
-      if (cross != 0.0) { *detail = cross; return FM_YAW_SINGULAR; }
-      u2 = 0.0;
-    } else {
-      u2 = -c->k3 * z[2] - c->k2 * cross * z[2] / den;
-    }
+  memcpy(st->z, z, sizeof z), st->psi = psi, memcpy(st->drift, drift, sizeof drift);
+}
+
+// controller.yaw_target: alpha, the unfiltered target of z3 (rad/s); *slope: b = dPsi/dz3
+static double yaw_target(const fm_loop* c, const follower_instant* st, double* slope) {
+  const double *mi = c->nominal.m + 3 * st->i, *z = st->z;
+  double vx = st->v[0], psi = st->psi;
+  double slope_b = (1.0 - mi[0] / mi[1]) * vx, psi0 = psi - slope_b * z[2], A = c->target_bound;
+  double x = slope_b * (psi0 + c->sway_gain * z[1]) / ((slope_b * slope_b + c->slope_scale * c->slope_scale) * A);
+  *slope = slope_b;
+  return -A * tanh(x);
+}
+
+// controller.FollowerController.step, "backstepping": alpha_f, the filtered yaw_target, and u2
+static double backstepping_yaw(fm_loop* c, const follower_instant* st) {
+  int f = st->f;
+  const double* z = st->z;
+  double slope_b, alpha = yaw_target(c, st, &slope_b);
+  if (!c->target_set[f]) c->target[f] = alpha, c->target_set[f] = 1;
+  double target = c->target[f], rate = (alpha - target) / c->target_filter;
+  double u2 = rate - c->k3 * (z[2] - target) - c->k2 * slope_b * z[1];
+  c->target[f] = target + c->period * rate;
+  return u2;
+}
+
+// controller.FollowerController.yaw_feedback: u2 of the "literal" or "bounded" (23) into *out;
+// FM_YAW_SINGULAR (*detail = Psi z2) where it divides by zero
+static int yaw_feedback(const fm_loop* c, const follower_instant* st, double* out, double* detail) {
+  const double* z = st->z;
+  double psi = st->psi, u2;
+  double cross = psi * z[1], den = z[2] * z[2];
+  if (c->yaw_law == FM_YAW_bounded) {
+    den += c->epsilon * c->epsilon;
+    if (c->psi_ratio_bound) den += (psi / c->psi_ratio_bound) * (psi / c->psi_ratio_bound);
+    if (c->yaw_gain_bound) den += c->k2 * fabs(cross) / c->yaw_gain_bound;
   }
+  if (den == 0.0) {
+    if (cross != 0.0) { *detail = cross; return FM_YAW_SINGULAR; }
+    u2 = 0.0;
+  } else {
+    u2 = -c->k3 * z[2] - c->k2 * cross * z[2] / den;
+  }
+  *out = u2;
+  return FM_OK;
+}
+
+// controller.FollowerController.step: tau = u + drift (18)-(19), with the surge input u1 = -k1 z1 (22)
+static void held_input(const fm_loop* c, const follower_instant* st, double u2, double tau[2]) {
+  const double *z = st->z, *drift = st->drift;
   tau[0] = -c->k1 * z[0] + drift[0];
   tau[1] = u2 + drift[1];
-  // ReferenceGenerator.advance
-  double h = c->period;
+}
+
+// reference.ReferenceGenerator.advance: theta_bar over one control period
+static void advance_reference(fm_loop* c, const follower_instant* st) {
+  int f = st->f;
+  double h = c->period, wb = st->wb, wbd = st->wbd;
   c->theta_bar[f] += h * wb + 0.5 * h * h * wbd;
-  for (int k = 0; k < 3; k++) z_out[k] = z[k];
-  err_out[0] = error[0], err_out[1] = error[1], err_out[2] = heading - th_bar;
-  *psi_out = psi;
-  *low_out = (unsigned char)active;
+}
+
+// controller.PaperLaw.extras: follower f's row of the record's z, errors, psi and low_speed
+static void write_row(const follower_instant* st, const instant_out* out) {
+  int f = st->f;
+  for (int k = 0; k < 3; k++) out->z[3 * f + k] = st->z[k];
+  double* err = out->err + 3 * f;
+  err[0] = st->error[0], err[1] = st->error[1], err[2] = st->heading - st->th_bar;
+  out->psi[f] = st->psi;
+  out->low[f] = (unsigned char)st->active;
+}
+
+// controller.FollowerController.step for one follower: its tau and record row; returns a status
+static int follower(fm_loop* c, follower_instant* st, const instant_out* out, double* detail) {
+  int status = reference_update(c, st);
+  if (status) return status;
+  error_terms(c, st);
+  double u2;
+  if (c->yaw_law == FM_YAW_backstepping) u2 = backstepping_yaw(c, st);
+  else if ((status = yaw_feedback(c, st, &u2, detail))) return status;
+  held_input(c, st, u2, out->tau + 2 * st->i);
+  advance_reference(c, st);
+  write_row(st, out);
   return FM_OK;
 }
 
@@ -504,6 +594,7 @@ static int network_step(fm_loop* c, double t, const double* q, const double* v, 
   int has_now[n];
   memset(has_now, 0, sizeof(int) * n);
   memset(now, 0, sizeof(double) * FM_MSG * n);
+  instant_out out = {tau, z, err, psi, low};
   int L = c->leader;
   autopilot(c, t, q[3 * L + 2], v + 3 * L, tau + 2 * L);
   broadcast(c, L, q[3 * L + 2], v + 3 * L, tau + 2 * L, now + FM_MSG * L);
@@ -527,8 +618,9 @@ static int network_step(fm_loop* c, double t, const double* q, const double* v, 
     }
     double frame[4] = {0, 0, 0, 0};
     int framed = c->leader_frame && received_frame(c, f, msgs, frame);
-    int status = follower(c, f, t, framed ? frame : 0, q, v, rel, msgs, tau + 2 * i, z + 3 * f, err + 3 * f,
-                          psi + f, low + f, detail);
+    follower_instant st = {.f = f, .i = i, .t = t, .heading = q[3 * i + 2], .v = v + 3 * i,
+                           .frame = framed ? frame : 0, .rel = rel, .msgs = msgs};
+    int status = follower(c, &st, &out, detail);
     if (status) return status;
     broadcast(c, i, q[3 * i + 2], v + 3 * i, tau + 2 * i, now + FM_MSG * i);
     if (framed) now[FM_MSG * i + 7] = 1, memcpy(now + FM_MSG * i + 8, frame, sizeof(double) * 4);  // relayed

@@ -120,9 +120,9 @@
   FIELD(DOUBLE, loss_probability) \
   FIELD(INT, delay_steps) \
   FIELD(LONG, fault_seed) \
-  FIELD(OUT_DOUBLE, held)       /* (nlinks, 7) last message received on each link */ \
+  FIELD(OUT_DOUBLE, held)       /* (nlinks, FM_MSG) last message received on each link */ \
   FIELD(OUT_INT, has_held)      /* (nlinks,) */ \
-  FIELD(OUT_DOUBLE, sent)       /* (max(1, delay_steps), n, 7) ring of the last instants' messages */ \
+  FIELD(OUT_DOUBLE, sent)       /* (max(1, delay_steps), n, FM_MSG) ring of the last instants' messages */ \
   FIELD(INT, sent_count)        /* instants in the ring */ \
   FIELD(INT, sent_head)         /* its slot of the oldest */ \
   FIELD(LONG, instant)          /* control instants stepped so far */ \
@@ -134,7 +134,7 @@
   FIELD(OUT_INT, target_set)    /* (nf,) */ \
   FIELD(INT, leader_set) \
   FIELD(DOUBLE, leader_heading0) \
-  FIELD(OUT_DOUBLE, previous)   /* (n, 7) last instant's messages */ \
+  FIELD(OUT_DOUBLE, previous)   /* (n, FM_MSG) last instant's messages */ \
   FIELD(OUT_INT, has_previous)  /* (n,) */ \
   FIELD(LONG, physics_steps)    /* taken so far */ \
   FIELD(LONG, contact_steps)    /* physics steps that ended with a hull contact ([mujoco] collisions) */ \
@@ -161,8 +161,16 @@
   CODE(YAW_SINGULAR, 4)         /* literal (23) with z3 == 0; detail = Psi * z2 */ \
   CODE(SPEED_SINGULAR, 5)       /* literal (12) with vx_bar == 0 */
 
-// Doubles per message: heading, velocity (2), acceleration (2), jerk (2), whether it
-// carries a formation frame, and the frame (psi and three derivatives): broadcast.Broadcast
+// FM_MSG: the doubles of one message (broadcast.Broadcast), every message of fleet.c and of
+// the fm_loop buffers above (held, sent, previous); slot by slot:
+//   [0]       heading theta_j, rad
+//   [1], [2]  world-frame velocity p_dot_j (x, y), m/s
+//   [3], [4]  world-frame acceleration (x, y), m/s^2
+//   [5], [6]  world-frame jerk (x, y), m/s^3          ([0]-[6]: fleet.c's broadcast)
+//   [7]       1: it carries a formation frame (Broadcast.frame), 0: it does not
+//   [8]-[11]  that frame: psi, rad, and its first three derivatives, rad/s, rad/s^2, rad/s^3
+//             (the leader's leader_frame; a follower relays what it received, received_frame;
+//             all zero when [7] is 0)
 #define FM_SIZES(CODE) CODE(MSG, 12)
 
 // controller.YAW_LAWS, reference.LOW_SPEED and ReferenceOptions.initial_heading
