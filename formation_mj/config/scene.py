@@ -4,17 +4,26 @@ Every key, its type and unit are listed in docs/scenes.md. Loading is strict:
 an unknown key, a wrong type, a missing required key, a non-finite number, an unknown
 vessel or an invalid topology raises ``SceneError`` whose message names the file, the
 key and the problem on one line.
+
+Every scene key reaches its dataclass field by name through one table, ``KEYS`` (dataclass ->
+scene key -> ``Key``: the field, the TOML type, the default and the unit conversion), and
+each object is built with keyword arguments; a ``ParameterError`` of a field is reported
+against the scene key that set it through the same table. Keys that choose a class or hold
+a sub-table (``controller.law``/``parameters``, ``vessel_types.*.damping``, ``plant_scale``,
+``leader.segments``, ``formation.shapes``/``slots_m``) are read where they are used.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
+import enum
 import math
 import re
 import tomllib
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -32,6 +41,8 @@ from formation_mj.dynamics.vessel import Inertia, LinearDamping, ParameterError,
 from formation_mj.errors import SceneError
 
 __all__ = [
+    "KEYS",
+    "Key",
     "LeaderSpec",
     "MujocoSettings",
     "Scene",
@@ -40,6 +51,7 @@ __all__ = [
     "Simulation",
     "VesselSpec",
     "VesselType",
+    "gains_scene_keys",
     "load_scene",
     "parse_scene",
     "read_scene_data",
@@ -64,11 +76,11 @@ class Simulation:
     duration: float  # s
     physics_step: float  # s
     control_period: float  # s, a whole multiple of physics_step
-    integrator: str  # "rk4" or "adaptive" (model plant)
-    rtol: float  # adaptive relative tolerance
-    atol: float  # adaptive absolute tolerance
-    seed: int  # seeds the random disturbances
-    settle_threshold: float  # formation error below which a follower counts as settled, m
+    integrator: str = "rk4"  # "rk4" or "adaptive" (model plant)
+    rtol: float = 1e-10  # adaptive relative tolerance
+    atol: float = 1e-12  # adaptive absolute tolerance
+    seed: int = 0  # seeds the random disturbances
+    settle_threshold: float = 0.05  # formation error below which a follower counts as settled, m
     engine: str = "auto"  # MuJoCo plants: "auto", "native" (C loop) or "python" (reference)
     safety_distance: float = 0.4  # m between hull centres: closer is a close approach (summary)
 
@@ -89,8 +101,8 @@ class VesselType:
     name: str
     model: VesselModel
     mjcf: Path  # hull MJCF, resolved against the scene file's folder
-    surge_force_limit: float  # |m11 tau1| limit, N (inf: none)
-    yaw_moment_limit: float  # |m33 tau2| limit, N m (inf: none)
+    surge_force_limit: float = math.inf  # |m11 tau1| limit, N (inf: none)
+    yaw_moment_limit: float = math.inf  # |m33 tau2| limit, N m (inf: none)
 
     @property
     def input_limits(self) -> np.ndarray:
@@ -120,9 +132,9 @@ class VesselSpec:
 class MujocoSettings:
     """Options of the MuJoCo plants."""
 
-    collisions: bool  # hull-hull contacts
-    fluid_density: float  # mujoco-fluid water density, kg/m^3
-    calibration_speeds: tuple[float, float, float]  # fit range |vx| m/s, |vy| m/s, |omega| rad/s
+    collisions: bool = False  # hull-hull contacts
+    fluid_density: float = 1000.0  # mujoco-fluid water density, kg/m^3
+    calibration_speeds: tuple[float, float, float] = (1.2, 0.4, 1.5)  # fit range |vx| m/s, |vy| m/s, |omega| rad/s
     # (the viscosity is fitted with the drag: formation_mj.plants.fluid)
 
 
@@ -207,6 +219,146 @@ class Scene:
         q0 = np.array([[*v.position, v.heading] for v in self.vessels], dtype=float)
         v0 = np.array([v.velocity for v in self.vessels], dtype=float)
         return q0, v0
+
+
+class _Default(enum.Enum):
+    """A ``Key`` default that is not a value."""
+
+    REQUIRED = "required"  # the key must be given
+    KEEP = "keep"  # when the key is absent, the field keeps its dataclass default
+
+
+REQUIRED, KEEP = _Default.REQUIRED, _Default.KEEP
+
+
+@dataclasses.dataclass(frozen=True)
+class Unit:
+    """From a scene key's value to its field's value (``to_field``) and back (``to_scene``)."""
+
+    to_field: Callable[[Any], Any]
+    to_scene: Callable[[Any], Any]
+
+
+def _same(value: Any) -> Any:
+    return value
+
+
+SAME = Unit(_same, _same)
+DEGREES = Unit(math.radians, math.degrees)  # the key in degrees, the field in radians
+ROWS = Unit(lambda g: (g[:2], g[2:]), lambda m: [*m[0], *m[1]])  # [a, b, c, d] <-> ((a, b), (c, d))
+
+
+@dataclasses.dataclass(frozen=True)
+class Key:
+    """How one scene key sets one field of a dataclass."""
+
+    field: str  # the field's name
+    kind: str  # the TOML type (_check): "str", "bool", "int", "float" or "vec<n>" (n numbers)
+    default: Any = REQUIRED  # used when absent, in the key's unit; or REQUIRED, or KEEP
+    positive: bool = False  # the value must be > 0
+    unit: Unit = SAME  # the key's unit to the field's
+
+
+# Scene key -> Key, per dataclass, in the order the keys are read (which error comes first).
+# Units are in the keys' names (docs/scenes.md) and in the dataclasses' field comments.
+KEYS: dict[type, dict[str, Key]] = {
+    Scene: {"name": Key("name", "str"), "description": Key("description", "str", "")},
+    Simulation: {
+        "duration_s": Key("duration", "float", positive=True),
+        "physics_step_s": Key("physics_step", "float", positive=True),
+        "control_period_s": Key("control_period", "float", positive=True),
+        "integrator": Key("integrator", "str", KEEP),
+        "rtol": Key("rtol", "float", KEEP, positive=True),
+        "atol": Key("atol", "float", KEEP, positive=True),
+        "seed": Key("seed", "int", KEEP),
+        "settle_threshold_m": Key("settle_threshold", "float", KEEP, positive=True),
+        "engine": Key("engine", "str", KEEP),
+        "safety_distance_m": Key("safety_distance", "float", KEEP, positive=True),
+    },
+    Gains: {  # [controller]; the paper's gains are required by its law only (parse_scene)
+        **{k: Key(k, "float") for k in GAIN_KEYS},
+        "yaw_law": Key("yaw_law", "str", KEEP),
+        **{k: Key(k, "float", KEEP) for k in LAW_KEYS},
+        "target_filter_s": Key("target_filter", "float", KEEP),
+    },
+    ReferenceOptions: {
+        "low_speed": Key("low_speed", "str"),
+        "speed_scale_m_s": Key("speed_scale", "float"),
+        "initial_heading": Key("initial_heading", "str"),
+        "max_yaw_rate_rad_s": Key("max_yaw_rate", "float", KEEP),
+    },
+    VesselType: {  # [vessel_types.NAME], with Inertia and the damping; mjcf is resolved against the scene's folder
+        "mjcf": Key("mjcf", "str"),
+        "surge_force_limit_n": Key("surge_force_limit", "float", KEEP, positive=True),
+        "yaw_moment_limit_nm": Key("yaw_moment_limit", "float", KEEP, positive=True),
+    },
+    Inertia: {k: Key(k, "float") for k in ("m11", "m22", "m33")},
+    LinearDamping: {k: Key(k, "float") for k in ("d11", "d22", "d33")},
+    PowerDamping: {k: Key(k, "float") for k in ("d11", "d22", "d33", "alpha11", "alpha22", "alpha33")},
+    VesselSpec: {  # [[vessels]]; type names a vessel type
+        "name": Key("name", "str"),
+        "type": Key("type", "str"),
+        "position_m": Key("position", "vec2"),
+        "heading_deg": Key("heading", "float", unit=DEGREES),
+        "velocity": Key("velocity", "vec3", (0.0, 0.0, 0.0)),
+    },
+    LeaderSpec: {
+        "vessel": Key("vessel", "str"),
+        "autopilot_gain_per_s": Key("autopilot_gain", "float", positive=True),
+    },
+    LeaderSchedule: {"transition_s": Key("transition", "float", positive=True)},  # [leader]
+    Segment: {  # [[leader.segments]]
+        "duration_s": Key("duration", "float", positive=True),
+        "surge_speed_m_s": Key("surge_speed", "float"),
+        "yaw_rate_deg_s": Key("yaw_rate", "float", unit=DEGREES),
+    },
+    Formation: {"frame": Key("frame", "str", KEEP), "transition_s": Key("transition", "float", KEEP)},
+    Shape: {"start_s": Key("start", "float"), "name": Key("name", "str", KEEP)},  # [[formation.shapes]]
+    Link: {  # [[links]]; with [formation] shapes the offset comes from the first shape's slots
+        "follower": Key("follower", "str"),
+        "neighbour": Key("neighbour", "str"),
+        "weight": Key("weight", "float"),
+        "offset_m": Key("offset", "vec2"),
+    },
+    DisturbanceSpec: {  # [[disturbances]]
+        "vessel": Key("vessel", "str"),
+        "axis": Key("axis", "str"),
+        "kind": Key("kind", "str"),
+        "bound": Key("bound", "float"),
+        "frequency_hz": Key("frequency_hz", "float", KEEP),
+        "phase_deg": Key("phase", "float", KEEP, unit=DEGREES),
+        "start_s": Key("start", "float", KEEP),
+        "duration_s": Key("duration", "float", KEEP),
+    },
+    MujocoSettings: {
+        "collisions": Key("collisions", "bool", KEEP),
+        "fluid_density_kg_m3": Key("fluid_density", "float", KEEP, positive=True),
+        "calibration_speeds": Key("calibration_speeds", "vec3", KEEP),
+    },
+    NetworkFaults: {  # the seed is simulation.seed
+        "position_noise_m": Key("position_noise", "float", KEEP),
+        "velocity_noise_m_s": Key("velocity_noise", "float", KEEP),
+        "delay_steps": Key("delay_steps", "int", KEEP),
+        "loss_probability": Key("loss_probability", "float", KEEP),
+    },
+    Current: {
+        "velocity_m_s": Key("velocity", "vec2", KEEP),
+        "gradient_per_s": Key("gradient", "vec4", KEEP, unit=ROWS),
+        "amplitude_m_s": Key("amplitude", "vec2", KEEP),
+        "period_s": Key("period", "float", KEEP),
+    },
+}
+SCALABLE = ("m11", "m22", "m33", "d11", "d22", "d33")
+# [vessels.plant_scale]: factor on the nominal model's Inertia or damping field of the same name
+PLANT_SCALE_KEYS = {k: Key(k, "float", 1.0, positive=True) for k in SCALABLE}
+# [vessel_types.NAME] damping -> its class
+DAMPING: dict[str, type[LinearDamping] | type[PowerDamping]] = {"linear": LinearDamping, "power": PowerDamping}
+
+
+def gains_scene_keys(gains: Gains) -> dict[str, object]:
+    """The ``[controller]`` keys that set ``gains``: scene key -> value in the key's unit (the
+    inverse of reading them, through ``KEYS[Gains]``: e.g. ``target_filter`` is ``target_filter_s``)."""
+    return {name: key.unit.to_scene(getattr(gains, key.field)) for name, key in KEYS[Gains].items()}
 
 
 class TomlTable:
@@ -302,40 +454,47 @@ def _finite(table: TomlTable, name: str, x: int | float, value: Any) -> float:
     return x
 
 
-def _build(table: TomlTable, name: str | None, factory, *args):
-    """Call a validating constructor; report its ParameterError against the table."""
+T = TypeVar("T")
+
+
+def _read(table: TomlTable, keys: Mapping[str, Key], defaults: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The fields that ``keys`` set from ``table``: field name -> value in the field's unit
+    (an absent KEEP key sets none); ``defaults`` replaces some keys' defaults, by scene key."""
+    fields: dict[str, Any] = {}
+    for name, key in keys.items():
+        default = (defaults or {}).get(name, key.default)
+        if default is KEEP and name not in table.data:
+            continue
+        value = table.get(name, key.kind, dataclasses.MISSING if isinstance(default, _Default) else default)
+        if key.positive and not value > 0:
+            raise table.error(f"must be positive, got {value!r}", name)
+        fields[key.field] = key.unit.to_field(value)
+    return fields
+
+
+def _scene_key(keys: Mapping[str, Key], field: str | None) -> str | None:
+    """The scene key of ``keys`` that sets ``field`` (a field's name, or already its scene key)."""
+    return next((name for name, key in keys.items() if field in (name, key.field)), None)
+
+
+def _build(table: TomlTable, factory: type[T], fields: Mapping[str, Any], name: str | None = None) -> T:
+    """``factory(**fields)``, a validating constructor. Its ParameterError is reported against
+    the scene key that set the field (through ``KEYS[factory]``, else a key of that name read
+    from ``table``, e.g. ``shapes``), or with its field against ``name`` or the table."""
     try:
-        return factory(*args)
+        return factory(**fields)
     except ParameterError as exc:
-        keys = [k for k in sorted(table.used) if exc.field and (k == exc.field or k.startswith(exc.field + "_"))]
-        if name is None and keys:  # the scene key that set the field (e.g. k1, or speed_scale_m_s)
-            raise table.error(exc.problem, keys[0]) from None
+        key = _scene_key(KEYS.get(factory, {}), exc.field) or (exc.field if exc.field in table.used else None)
+        if name is None and key:
+            raise table.error(exc.problem, key) from None
         raise table.error(str(exc), name) from None
     except TopologyError as exc:
         raise table.error(str(exc), name) from None
 
 
-def _positive(table: TomlTable, name: str, kind: str = "float", default: Any = dataclasses.MISSING) -> float:
-    value = table.get(name, kind, default)
-    if not value > 0:
-        raise table.error(f"must be positive, got {value!r}", name)
-    return value
-
-
 def _simulation(top: TomlTable) -> Simulation:
     t = top.table("simulation")
-    sim = Simulation(
-        duration=_positive(t, "duration_s"),
-        physics_step=_positive(t, "physics_step_s"),
-        control_period=_positive(t, "control_period_s"),
-        integrator=t.get("integrator", "str", "rk4"),
-        rtol=_positive(t, "rtol", default=1e-10),
-        atol=_positive(t, "atol", default=1e-12),
-        seed=t.get("seed", "int", 0),
-        settle_threshold=_positive(t, "settle_threshold_m", default=0.05),
-        engine=t.get("engine", "str", "auto"),
-        safety_distance=_positive(t, "safety_distance_m", default=0.4),
-    )
+    sim = _build(t, Simulation, _read(t, KEYS[Simulation]))
     t.finish()
     if sim.seed < 0:
         raise t.error(f"must be >= 0, got {sim.seed!r}", "seed")
@@ -368,52 +527,44 @@ def _vessel_types(top: TomlTable, folder: Path) -> dict[str, VesselType]:
     for name in list(types.data):
         t = types.table(name)
         damping = t.get("damping", "str")
-        inertia = _build(t, None, Inertia, *(t.get(k, "float") for k in ("m11", "m22", "m33")))
-        d = [t.get(k, "float") for k in ("d11", "d22", "d33")]
-        if damping == "linear":
-            damp = _build(t, None, LinearDamping, *d)
-        elif damping == "power":
-            damp = _build(t, None, PowerDamping, *d, *(t.get(k, "float") for k in ("alpha11", "alpha22", "alpha33")))
-        else:
+        inertia = _build(t, Inertia, _read(t, KEYS[Inertia]))
+        if damping not in DAMPING:
             raise t.error(f"must be 'linear' or 'power', got {damping!r}", "damping")
-        mjcf = (folder / t.get("mjcf", "str")).resolve()
+        damp: LinearDamping | PowerDamping = _build(t, DAMPING[damping], _read(t, KEYS[DAMPING[damping]]))
+        fields = _read(t, KEYS[VesselType])
+        fields["mjcf"] = mjcf = (folder / fields["mjcf"]).resolve()
         if not mjcf.is_file():
             raise t.error(f"MJCF file not found: {mjcf}", "mjcf")
         problem = check_hull(mjcf)  # the naming contract the plants rely on (config/hull.py)
         if problem:
             raise t.error(problem, "mjcf")
-        limits = [_positive(t, key, default=math.inf) for key in ("surge_force_limit_n", "yaw_moment_limit_nm")]
         t.finish()
-        out[name] = VesselType(name, _build(t, None, VesselModel, inertia, damp), mjcf, *limits)
+        model = _build(t, VesselModel, {"inertia": inertia, "damping": damp})
+        out[name] = VesselType(name=name, model=model, **fields)
     if not out:
         raise types.error("at least one vessel type is required")
     return out
 
 
-SCALABLE = ("m11", "m22", "m33", "d11", "d22", "d33")
-
-
 def _scaled(table: TomlTable, model: VesselModel) -> VesselModel:
-    """The model with its inertia and damping multiplied by ``plant_scale`` factors."""
-    factors = {key: _positive(table, key, default=1.0) for key in SCALABLE}
+    """The model with its inertia and damping fields multiplied by the ``plant_scale`` factors."""
+    factors = _read(table, PLANT_SCALE_KEYS)
     if all(f == 1.0 for f in factors.values()):
         return model
-    inertia = Inertia(*(getattr(model.inertia, k) * factors[k] for k in ("m11", "m22", "m33")))
-    damping = dataclasses.replace(model.damping, **{k: getattr(model.damping, k) * factors[k] for k in ("d11", "d22", "d33")})
-    return VesselModel(inertia, damping)
+
+    def scaled(part: Any) -> Any:
+        fields = {f.name: getattr(part, f.name) * factors.get(f.name, 1.0) for f in dataclasses.fields(part)}
+        return _build(table, type(part), fields)
+
+    return VesselModel(inertia=scaled(model.inertia), damping=scaled(model.damping))
 
 
 def _mujoco(top: TomlTable) -> MujocoSettings:
     t = top.table("mujoco", required=False)
-    speeds = t.get("calibration_speeds", "vec3", (1.2, 0.4, 1.5))
-    if not all(1e-3 <= x <= 100.0 for x in speeds):  # the fit needs the drag to be measurable
-        raise t.error(f"must be three speeds between 0.001 and 100 (m/s, m/s, rad/s), got {list(speeds)}",
-                      "calibration_speeds")
-    settings = MujocoSettings(
-        collisions=t.get("collisions", "bool", False),
-        fluid_density=_positive(t, "fluid_density_kg_m3", default=1000.0),
-        calibration_speeds=speeds,
-    )
+    settings = _build(t, MujocoSettings, _read(t, KEYS[MujocoSettings]))
+    if not all(1e-3 <= x <= 100.0 for x in settings.calibration_speeds):  # the fit needs the drag to be measurable
+        raise t.error(f"must be three speeds between 0.001 and 100 (m/s, m/s, rad/s), got "
+                      f"{list(settings.calibration_speeds)}", "calibration_speeds")
     t.finish()
     return settings
 
@@ -421,25 +572,17 @@ def _mujoco(top: TomlTable) -> MujocoSettings:
 def _vessels(top: TomlTable, types: dict[str, VesselType]) -> tuple[VesselSpec, ...]:
     specs: list[VesselSpec] = []
     for t in top.tables("vessels"):
-        name = t.get("name", "str")
+        fields = _read(t, KEYS[VesselSpec])
+        name, type_name = fields["name"], fields["type"]
         if not name or not name.isprintable() or "/" in name:  # it prefixes MuJoCo names and labels figures
             raise t.error(f"must be a non-empty printable name without '/', got {name!r}", "name")
-        type_name = t.get("type", "str")
         if type_name not in types:
             raise t.error(f"unknown vessel type {type_name!r} (known: {', '.join(sorted(types))})", "type")
         if name in {s.name for s in specs}:
             raise t.error(f"duplicate vessel name {name!r}", "name")
+        fields["type"] = types[type_name]
         scale = t.table("plant_scale", required=False)
-        specs.append(
-            VesselSpec(
-                name=name,
-                type=types[type_name],
-                position=t.get("position_m", "vec2"),
-                heading=math.radians(t.get("heading_deg", "float")),
-                velocity=t.get("velocity", "vec3", (0.0, 0.0, 0.0)),
-                plant_model=_scaled(scale, types[type_name].model),
-            )
-        )
+        specs.append(VesselSpec(**fields, plant_model=_scaled(scale, types[type_name].model)))
         scale.finish()
         t.finish()
     if len(specs) < 2:
@@ -449,35 +592,28 @@ def _vessels(top: TomlTable, types: dict[str, VesselType]) -> tuple[VesselSpec, 
 
 def _leader(top: TomlTable, vessels: tuple[VesselSpec, ...]) -> LeaderSpec:
     t = top.table("leader")
-    vessel = t.get("vessel", "str")
+    spec = _read(t, KEYS[LeaderSpec])
     initial = {v.name: v.velocity for v in vessels}
-    if vessel not in initial:
-        raise t.error(f"unknown vessel {vessel!r}", "vessel")
-    transition = _positive(t, "transition_s")
+    if spec["vessel"] not in initial:
+        raise t.error(f"unknown vessel {spec['vessel']!r}", "vessel")
+    schedule = _read(t, KEYS[LeaderSchedule])
     segments = []
     for s in t.tables("segments"):
-        segments.append(
-            Segment(
-                duration=_positive(s, "duration_s"),
-                surge_speed=s.get("surge_speed_m_s", "float"),
-                yaw_rate=math.radians(s.get("yaw_rate_deg_s", "float")),
-            )
-        )
-        if segments[-1].duration < transition:
-            raise s.error(f"must be >= transition_s = {transition} s, got {segments[-1].duration!r}", "duration_s")
+        segments.append(_build(s, Segment, _read(s, KEYS[Segment])))
+        if segments[-1].duration < schedule["transition"]:
+            raise s.error(f"must be >= transition_s = {schedule['transition']} s, got {segments[-1].duration!r}",
+                          "duration_s")
         s.finish()
-    gain = _positive(t, "autopilot_gain_per_s")
     t.finish()
-    vx, _, omega = initial[vessel]  # the first segment ramps from the leader's initial motion
-    schedule = _build(t, "segments", LeaderSchedule, tuple(segments), transition, vx, omega)
-    return LeaderSpec(vessel, schedule, gain)
+    vx, _, omega = initial[spec["vessel"]]  # the first segment ramps from the leader's initial motion
+    schedule.update(segments=tuple(segments), start_speed=vx, start_yaw_rate=omega)
+    return LeaderSpec(**spec, schedule=_build(t, LeaderSchedule, schedule, "segments"))
 
 
 def _formation(top: TomlTable, names: tuple[str, ...], leader: str) -> Formation:
     """[formation]: the frame, and optionally scheduled shapes of slots relative to the leader."""
     t = top.table("formation", required=False)
-    frame = t.get("frame", "str", "world")
-    transition = t.get("transition_s", "float", 10.0)
+    fields = _read(t, KEYS[Formation])
     shapes = []
     for k, s in enumerate(t.tables("shapes", required=False)):
         slots_table = s.table("slots_m")
@@ -491,10 +627,10 @@ def _formation(top: TomlTable, names: tuple[str, ...], leader: str) -> Formation
         missing = [n for n in names if n not in slots]
         if missing:
             raise slots_table.error(f"every follower needs a slot: missing {', '.join(missing)}")
-        shapes.append(Shape(s.get("start_s", "float", 0.0 if k == 0 else dataclasses.MISSING), slots,
-                            s.get("name", "str", f"shape {k}")))
+        defaults = {"name": f"shape {k}", **({"start_s": 0.0} if k == 0 else {})}
+        shapes.append(Shape(slots=slots, **_read(s, KEYS[Shape], defaults)))
         s.finish()
-    formation = _build(t, None, Formation, frame, tuple(shapes), transition)
+    formation = _build(t, Formation, {**fields, "shapes": tuple(shapes)})
     t.finish()
     return formation
 
@@ -502,52 +638,35 @@ def _formation(top: TomlTable, names: tuple[str, ...], leader: str) -> Formation
 def _topology(top: TomlTable, names: tuple[str, ...], leader: str, formation: Formation) -> Topology:
     links = []
     for t in top.tables("links"):
-        follower, neighbour = t.get("follower", "str"), t.get("neighbour", "str")
-        for role, name in (("follower", follower), ("neighbour", neighbour)):
-            if name not in names:
-                raise t.error(f"unknown vessel {name!r}", role)
+        fields = _read(t, KEYS[Link], {"offset_m": KEEP} if formation.shapes else None)
+        for role in ("follower", "neighbour"):
+            if fields[role] not in names:
+                raise t.error(f"unknown vessel {fields[role]!r}", role)
         if formation.shapes:  # the offsets are the first shape's slots' differences
             if "offset_m" in t.data:
                 raise t.error("the offsets come from [formation] shapes: leave offset_m out", "offset_m")
-            first = formation.shapes[0].slots
-            offset = (first[follower][0] - first[neighbour][0], first[follower][1] - first[neighbour][1])
-        else:
-            offset = t.get("offset_m", "vec2")
-        link = Link(follower, neighbour, t.get("weight", "float"), offset)
+            first, follower, neighbour = formation.shapes[0].slots, fields["follower"], fields["neighbour"]
+            fields["offset"] = (first[follower][0] - first[neighbour][0], first[follower][1] - first[neighbour][1])
         t.finish()
-        links.append(link)
+        links.append(Link(**fields))
     ordered = (leader,) + tuple(n for n in names if n != leader)
     try:
-        return Topology(ordered, leader, tuple(links))
+        return Topology(vessels=ordered, leader=leader, links=tuple(links))
     except TopologyError as exc:
         if exc.link is None:
             raise top.error(str(exc), "links") from None
-        key = {"offset": "offset_m"}.get(exc.field or "", exc.field)
+        key = _scene_key(KEYS[Link], exc.field)
         raise top.error(str(exc), f"links[{exc.link}]" + (f".{key}" if key else "")) from None
 
 
 def _disturbances(top: TomlTable, names: set[str]) -> tuple[DisturbanceSpec, ...]:
     out = []
     for t in top.tables("disturbances", required=False):
-        vessel = t.get("vessel", "str")
-        if vessel not in names:
-            raise t.error(f"unknown vessel {vessel!r}", "vessel")
-        kind = t.get("kind", "str")
-        spec = _build(
-            t,
-            None,
-            DisturbanceSpec,
-            vessel,
-            t.get("axis", "str"),
-            kind,
-            t.get("bound", "float"),
-            t.get("frequency_hz", "float", 0.0),
-            math.radians(t.get("phase_deg", "float", 0.0)),
-            t.get("start_s", "float", 0.0),
-            t.get("duration_s", "float", 0.0),
-        )
+        fields = _read(t, KEYS[DisturbanceSpec])
+        if fields["vessel"] not in names:
+            raise t.error(f"unknown vessel {fields['vessel']!r}", "vessel")
+        out.append(_build(t, DisturbanceSpec, fields))
         t.finish()
-        out.append(spec)
     return tuple(out)
 
 
@@ -555,22 +674,12 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
     """Validate a parsed TOML document; ``file`` is used in error messages; ``force`` lifts
     the memory limit of the run's trajectory (MAX_TRAJECTORY_BYTES)."""
     top = TomlTable(file, "", data)
-    name = top.get("name", "str")
-    description = top.get("description", "str", "")
+    head = _read(top, KEYS[Scene])
     simulation = _simulation(top)
     c = top.table("controller")
     law_name = c.get("law", "str", "paper")
-    defaults = Gains()
-    paper = law_name == "paper"  # its gains are required; other laws ignore them
-    gains = _build(
-        c,
-        None,
-        Gains,
-        *(c.get(k, "float", dataclasses.MISSING if paper else getattr(defaults, k)) for k in GAIN_KEYS),
-        c.get("yaw_law", "str", defaults.yaw_law),
-        *(c.get(k, "float", getattr(defaults, k)) for k in LAW_KEYS),
-        c.get("target_filter_s", "float", defaults.target_filter),
-    )
+    # The paper's law requires its gains; other laws ignore them (absent, Gains' defaults).
+    gains = _build(c, Gains, _read(c, KEYS[Gains], None if law_name == "paper" else dict.fromkeys(GAIN_KEYS, KEEP)))
     law_parameters = c.table("parameters", required=False).data
     try:
         factory, origin = resolve_law(law_name, Path(file).resolve().parent)
@@ -580,15 +689,7 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
     c.finish()
     controller_table = c
     r = top.table("reference")
-    reference = _build(
-        r,
-        None,
-        ReferenceOptions,
-        r.get("low_speed", "str"),
-        r.get("speed_scale_m_s", "float"),
-        r.get("initial_heading", "str"),
-        r.get("max_yaw_rate_rad_s", "float", ReferenceOptions().max_yaw_rate),
-    )
+    reference = _build(r, ReferenceOptions, _read(r, KEYS[ReferenceOptions]))
     r.finish()
     types = _vessel_types(top, Path(file).resolve().parent)
     vessels = _vessels(top, types)
@@ -599,35 +700,18 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
     disturbances = _disturbances(top, set(names))
     mujoco_settings = _mujoco(top)
     n = top.table("network", required=False)
-    network = _build(
-        n,
-        None,
-        NetworkFaults,
-        n.get("position_noise_m", "float", 0.0),
-        n.get("velocity_noise_m_s", "float", 0.0),
-        n.get("delay_steps", "int", 0),
-        n.get("loss_probability", "float", 0.0),
-        simulation.seed,
-    )
+    network = _build(n, NetworkFaults, {**_read(n, KEYS[NetworkFaults]), "seed": simulation.seed})
     n.finish()
     c = top.table("current", required=False)
-    gradient = c.get("gradient_per_s", "vec4", (0.0, 0.0, 0.0, 0.0))
-    current = _build(
-        c,
-        None,
-        Current,
-        c.get("velocity_m_s", "vec2", (0.0, 0.0)),
-        (gradient[:2], gradient[2:]),
-        c.get("amplitude_m_s", "vec2", (0.0, 0.0)),
-        c.get("period_s", "float", 0.0),
-    )
+    current = _build(c, Current, _read(c, KEYS[Current]))
     c.finish()
     top.finish()
     # Leader first, as Topology.vessels orders them.
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
     scene = Scene(
-        file, name, description, simulation, gains, reference, vessels, topology, leader, disturbances, mujoco_settings,
-        network, current, law=law, formation=formation, data=copy.deepcopy(data),
+        path=file, **head, simulation=simulation, gains=gains, reference=reference, vessels=vessels,
+        topology=topology, leader=leader, disturbances=disturbances, mujoco=mujoco_settings, network=network,
+        current=current, law=law, formation=formation, data=copy.deepcopy(data),
     )
     _check_law(scene, controller_table)
     if scene.record_bytes > MAX_TRAJECTORY_BYTES and not force:
@@ -644,8 +728,7 @@ def _check_law(scene: Scene, table: TomlTable) -> None:
         scene.build_laws()
     except ParameterError as exc:
         if law.factory is PaperLaw:
-            key = {"target_filter": "target_filter_s"}.get(exc.field or "", exc.field)
-            raise table.error(exc.problem, key) from None
+            raise table.error(exc.problem, _scene_key(KEYS[Gains], exc.field) or exc.field) from None
         raise table.error(exc.problem, f"parameters.{exc.field}" if exc.field else "parameters") from None
     except TypeError as exc:  # e.g. an unexpected keyword argument
         raise table.error(f"{law.name}: {exc}", "parameters") from None
