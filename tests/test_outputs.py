@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import io
+import os
+import subprocess
+import sys
 
-import matplotlib.pyplot as plt
 import pytest
 
 from formation_mj.cli import main
+from formation_mj.outputs import plots
 from formation_mj.outputs.plots import FigureOptions
 from formation_mj.outputs.progress import Progress
 from helpers import PAPER_SCENE
@@ -15,6 +18,7 @@ from helpers import PAPER_SCENE
 MAGIC = {"png": b"\x89PNG", "pdf": b"%PDF", "svg": b"<?xml"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmt", ["png", "pdf", "svg"])
 def test_every_figure_in_the_chosen_format(tmp_path, fmt):
     out = tmp_path / "run"
@@ -25,16 +29,16 @@ def test_every_figure_in_the_chosen_format(tmp_path, fmt):
     assert not [p for p in out.iterdir() if p.suffix in {".png", ".pdf", ".svg"} - {f".{fmt}"}]
 
 
+@pytest.mark.slow
 def test_no_title_leaves_every_figure_untitled(tmp_path, monkeypatch):
     titles = []
-    real_close = plt.close
+    real_save = plots.save
 
-    def close(fig=None):
-        if fig is not None and hasattr(fig, "axes"):
-            titles.extend(ax.get_title() for ax in fig.axes)
-        real_close(fig)
+    def save(fig, *args, **kwargs):
+        real_save(fig, *args, **kwargs)
+        titles.extend(ax.get_title() for ax in fig.axes)
 
-    monkeypatch.setattr(plt, "close", close)
+    monkeypatch.setattr(plots, "save", save)
     assert main(["run", str(PAPER_SCENE), "--plant", "model", "--out", str(tmp_path / "a"), "--quiet", "--no-title",
                  "--set", "simulation.duration_s=0.3"]) == 0
     assert titles and set(titles) == {""}
@@ -44,20 +48,38 @@ def test_no_title_leaves_every_figure_untitled(tmp_path, monkeypatch):
     assert sum(bool(t) for t in titles) == 4  # one title per figure
 
 
+@pytest.mark.slow
 def test_inputs_figure_draws_the_actuator_limits(tmp_path, monkeypatch):
     dashed = []
-    real_close = plt.close
+    real_save = plots.save
 
-    def close(fig=None):
-        if fig is not None and hasattr(fig, "axes") and len(fig.axes) == 4:
+    def save(fig, *args, **kwargs):
+        real_save(fig, *args, **kwargs)
+        if len(fig.axes) == 4:
             dashed.extend(sum(line.get_linestyle() == "--" for line in ax.get_lines()) for ax in fig.axes)
-        real_close(fig)
 
-    monkeypatch.setattr(plt, "close", close)
+    monkeypatch.setattr(plots, "save", save)
     assert main(["run", str(PAPER_SCENE), "--plant", "model", "--out", str(tmp_path / "r"), "--quiet",
                  "--set", "simulation.duration_s=0.3", "--set", "vessel_types.nonlinear.surge_force_limit_n=5.0",
                  "--set", "vessel_types.nonlinear.yaw_moment_limit_nm=0.5"]) == 0
     assert dashed[:4] == [3, 2, 2, 2]  # +-limit in each panel, and the legend's sample in the first
+
+
+def test_importing_and_writing_figures_leave_the_users_backend_and_pyplot_alone(tmp_path):
+    """A user's matplotlib backend (MPLBACKEND here) is still theirs after ``import
+    formation_mj`` and after a run's figures are written; pyplot's figures are untouched."""
+    backend = "svg"
+    code = (f"import matplotlib, matplotlib.pyplot as plt; plt.figure(); import formation_mj as fm\n"
+            f"from formation_mj.outputs.plots import FigureOptions\n"
+            f"assert matplotlib.get_backend() == {backend!r}, ('import', matplotlib.get_backend())\n"
+            f"r = fm.run({str(PAPER_SCENE)!r}, 'model', overrides=('simulation.duration_s=0.2',))\n"
+            f"fm.write_run(r, {str(tmp_path / 'run')!r}, figures=FigureOptions(dpi=50))\n"
+            f"assert matplotlib.get_backend() == {backend!r}, ('figures', matplotlib.get_backend())\n"
+            f"assert plt.get_fignums() == [1], plt.get_fignums()\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "MPLBACKEND": backend})
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "run" / "paths.png").read_bytes()[:4] == MAGIC["png"]
 
 
 def test_figure_options_refuse_bad_values():
@@ -90,6 +112,7 @@ def test_progress_resumes_from_what_is_done_and_quiet_writes_nothing():
     assert silent.getvalue() == ""
 
 
+@pytest.mark.slow
 def test_quiet_prints_only_the_final_line(tmp_path, capsys):
     assert main(["run", str(PAPER_SCENE), "--plant", "model", "--out", str(tmp_path / "r"), "--quiet",
                  "--set", "simulation.duration_s=0.3"]) == 0
@@ -99,3 +122,32 @@ def test_quiet_prints_only_the_final_line(tmp_path, capsys):
                  "--set", "simulation.duration_s=0.3"]) == 0
     err = capsys.readouterr().err
     assert "run: 100 %" in err and "nan" not in err
+
+
+def test_png_lines_leave_out_only_what_moves_them_less_than_a_twentieth_of_a_pixel():
+    """Long runs (issue 18): a PNG's time series draw a straight stretch from its ends. The
+    drawn curve stays within the tolerance, each line keeps its extremes (the axes'
+    limits), a stretch with NaN is kept whole, and vector formats keep every sample."""
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    t = np.arange(5001) * 0.01
+    lines = np.stack([np.exp(-t) * np.sin(3 * t), 0.3 * np.exp(-t / 5) + 1e-7 * np.sin(40 * t),  # an invisible wiggle
+                      np.where(t < 5, rng.normal(0, 0.1, t.size), -0.02), np.full(t.size, 0.7)])
+    lines[1, 100:140] = np.nan
+    fig, _ = plots.new_figure(figsize=(8, 2))
+    options = FigureOptions()
+    keep = plots._kept(t, lines, fig, options)
+    assert keep is not None and keep.shape == lines.shape
+    assert keep[0].mean() < 0.3 and keep[1].mean() < 0.3  # smooth: mostly straight stretches
+    tolerance = plots.TOLERANCE_PX * (np.nanmax(lines) - np.nanmin(lines)) / (2 * options.dpi)
+    assert keep[1, 96:160].all()  # the 32-sample stretches that hold a NaN
+    outside = np.r_[0:96, 160:t.size]
+    for line, kept in zip(lines, keep):
+        assert kept[0] and kept[-1] and kept[np.nanargmin(line)] and kept[np.nanargmax(line)]
+        finite = kept & np.isfinite(line)
+        drawn = np.interp(t[outside], t[finite], line[finite])
+        assert np.max(np.abs(drawn - line[outside])) <= tolerance * (1 + 1e-9)
+    assert keep[2, :500].mean() > 0.9 and keep[3].sum() < 2 * len(t) / plots.CHORD  # noise kept, a constant not
+    assert plots._kept(t, lines, fig, FigureOptions(format="pdf")) is None
+    assert plots._kept(t, lines, fig, FigureOptions(format="svg")) is None

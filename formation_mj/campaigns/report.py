@@ -7,14 +7,10 @@ import io
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from formation_mj.outputs.output import atomic_write_bytes  # noqa: E402
-from formation_mj.outputs.plots import FigureOptions, save, vessel_colours  # noqa: E402
+from formation_mj.outputs.output import atomic_write_bytes
+from formation_mj.outputs.plots import FigureOptions, new_figure, save, vessel_colours
 
 __all__ = ["write_report", "group_table", "axis_label", "FOLLOWER_METRICS"]
 
@@ -173,7 +169,7 @@ def write_report(records: dict[int, dict], out: Path, *, x: str | None = None, x
     if x is not None and _numeric(ok, x):
         for metric, label, stem in (("ultimate_bound_m", "ultimate bound of |p - p_bar| (m)", "ultimate_bound"),
                                     ("peak_abs_tau2", "peak |$\\tau_2$| (rad/s$^2$)", "peak_inputs")):
-            fig, ax = plt.subplots(figsize=(8, 4.5))
+            fig, ax = new_figure(figsize=(8, 4.5))
             series = _series(ok, followers, groups[0] if groups else None)
             styles = ["-", "--", ":", "-."]
             for (name, members), colour_index in zip(series.items(), range(len(series))):
@@ -195,7 +191,7 @@ def write_report(records: dict[int, dict], out: Path, *, x: str | None = None, x
             by = f" by {groups[0]}" if groups else ""
             save(fig, path, figures, title=f"{label.split(' (')[0]} against {x}{by} ({len(ok)} runs)")
             written.append(path)
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig, ax = new_figure(figsize=(8, 4.5))
     settle = [r["summary"]["formation_settle_time_s"] for r in ok.values()]
     finite = [s for s in settle if s is not None]
     if finite:
@@ -209,7 +205,7 @@ def write_report(records: dict[int, dict], out: Path, *, x: str | None = None, x
     written.append(path)
     positions = [p for p in params if isinstance(next(iter(records.values()))["parameters"][p], list)]
     if positions:
-        fig, ax = plt.subplots(figsize=(7, 6))
+        fig, ax = new_figure(figsize=(7, 6))
         for p, marker in zip(positions, "os^D"):
             for converged in (True, False):
                 found = [r["parameters"][p] for r in records.values()

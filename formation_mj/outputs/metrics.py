@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from formation_mj.dynamics.geometry import pair_separation
 from formation_mj.simulation import RunResult
 
 MANY_FOLLOWERS = 12  # beyond this many followers, figures, videos and reports summarise instead of listing each
@@ -32,20 +33,15 @@ def separation(traj, safety_distance: float, period: float) -> dict:
 
     The paper's controller has no collision avoidance: these numbers say where that bites.
     """
-    p = traj.poses[..., :2]
-    n = p.shape[1]
-    if n < 2 or not len(p):
+    n = traj.poses.shape[1]
+    if n < 2 or not len(traj.poses):
         return {"min_distance_m": None, "time_s": None, "pair": None, "safety_distance_m": safety_distance,
                 "close_approaches": 0, "time_below_safety_s": 0.0}
-    i, j = np.triu_indices(n, 1)
-    gaps = np.linalg.norm(p[:, i] - p[:, j], axis=-1)  # (K, pairs)
-    finite = np.where(np.isfinite(gaps), gaps, np.inf)
-    k, pair = np.unravel_index(np.argmin(finite), finite.shape)
-    below = finite < safety_distance
-    entries = int(np.count_nonzero(below[0]) + np.count_nonzero(below[1:] & ~below[:-1]))
-    return {"min_distance_m": _finite(finite[k, pair]), "time_s": float(traj.time[k]),
-            "pair": [traj.names[i[pair]], traj.names[j[pair]]], "safety_distance_m": safety_distance,
-            "close_approaches": entries, "time_below_safety_s": float(np.count_nonzero(below.any(axis=1)) * period)}
+    sep = pair_separation(traj.poses, safety_distance)  # in blocks of instants: no (K, N(N-1)/2) table
+    i, j = sep.pair
+    return {"min_distance_m": _finite(sep.min_distance), "time_s": float(traj.time[sep.sample]),
+            "pair": [traj.names[i], traj.names[j]], "safety_distance_m": safety_distance,
+            "close_approaches": sep.close_approaches, "time_below_safety_s": float(sep.samples_below * period)}
 
 
 def shape_settle_times(result: RunResult) -> list[dict]:

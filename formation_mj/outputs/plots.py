@@ -5,20 +5,20 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection, PolyCollection
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
-
-from formation_mj.control.topology import Topology  # noqa: E402
-from formation_mj.outputs.metrics import MANY_FOLLOWERS  # noqa: E402
-from formation_mj.simulation import Trajectory  # noqa: E402
+from formation_mj.control.topology import Topology
+from formation_mj.outputs.metrics import MANY_FOLLOWERS
+from formation_mj.simulation import Trajectory
 
 __all__ = ["FigureOptions", "FORMATS", "plot_paths", "plot_errors", "plot_inputs", "plot_error_norm", "plot_overlay",
-           "vessel_colours", "save"]
+           "vessel_colours", "new_figure", "save"]
 
 FORMATS = ("png", "pdf", "svg")
 
@@ -41,7 +41,17 @@ class FigureOptions:
         return folder / f"{stem}.{self.format}"
 
 
-def save(fig, path: Path, options: "FigureOptions", *, title: str = "", ax=None) -> None:
+def new_figure(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float],
+               **subplots: Any) -> tuple[Figure, Any]:
+    """A figure and its axes (as ``pyplot.subplots``), drawn by its own Agg canvas outside
+    pyplot: writing figures neither chooses nor changes the user's backend, nor touches
+    pyplot's figures."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(nrows, ncols, **subplots)
+
+
+def save(fig: Figure, path: Path, options: "FigureOptions", *, title: str = "", ax=None) -> None:
     """Title (unless switched off), lay out, and write without a timestamp (reproducible files)."""
     if options.titles and title:
         (ax or fig.axes[0]).set_title(title, fontsize=10)
@@ -49,14 +59,14 @@ def save(fig, path: Path, options: "FigureOptions", *, title: str = "", ax=None)
     metadata = {"Software": None} if options.format == "png" else {"Creator": None} if options.format == "svg" else \
         {"Creator": None, "Producer": None, "CreationDate": None}
     fig.savefig(path, dpi=options.dpi, metadata=metadata)
-    plt.close(fig)
+
 
 HULL = np.array([[0.5, 0.0], [0.2, 0.18], [-0.5, 0.18], [-0.5, -0.18], [0.2, -0.18]])  # unit-length outline
 
 
 def vessel_colours(n: int) -> list[str]:
     """One colour per vessel, leader first (matplotlib's tab10 cycle)."""
-    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    cycle = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     return [cycle[i % len(cycle)] for i in range(n)]
 
 
@@ -64,6 +74,76 @@ def _hull(pose: np.ndarray, length: float) -> np.ndarray:
     c, s = np.cos(pose[2]), np.sin(pose[2])
     pts = HULL * length
     return np.stack([pose[0] + c * pts[:, 0] - s * pts[:, 1], pose[1] + s * pts[:, 0] + c * pts[:, 1]], axis=1)
+
+
+TOLERANCE_PX = 0.05  # how far a PNG's line may move for samples left out: a twentieth of a pixel
+CHORD = 32  # samples per stretch that may be drawn as one straight segment
+
+
+def _kept(t: np.ndarray, lines: np.ndarray, fig: Figure, options: FigureOptions) -> np.ndarray | None:
+    """(M, K) which samples of each of ``lines`` (M, K) against ``t`` (K,) a PNG needs, or
+    None (all: a vector format, or a short run).
+
+    A stretch of CHORD samples whose every sample lies within a tolerance of the straight
+    line between its two ends is drawn as that line: the drawn curve then moves by at
+    most TOLERANCE_PX of a pixel. The tolerance in data units is the pixel's height at
+    most: the data's range over the figure's full height (the axes are shorter, and
+    their limits wider). Each line's lowest and highest finite samples are kept, so the
+    axes' limits do not change; a stretch with a NaN or inf is kept whole. A 100-vessel
+    run of 10,001 samples draws about a tenth of its samples, and looks the same.
+    """
+    k = len(t)
+    if options.format != "png" or k < 4 * CHORD or not lines.size:
+        return None
+    finite = np.isfinite(lines)
+    whole = bool(finite.all())
+    values = lines if whole else lines[finite]
+    if not values.size:
+        return None
+    tolerance = TOLERANCE_PX * float(values.max() - values.min()) / (fig.get_figheight() * options.dpi)
+    blocks = (k - 1) // CHORD
+    n = blocks * CHORD
+    stretch = lines[:, :n].reshape(len(lines), blocks, CHORD)
+    span = t[:n].reshape(blocks, CHORD)
+    fraction = (span - span[:, :1]) / (t[CHORD:n + 1:CHORD, None] - span[:, :1])  # (blocks, CHORD) from 0 to 1
+    with np.errstate(invalid="ignore", over="ignore"):
+        rise = lines[:, CHORD:n + 1:CHORD] - stretch[:, :, 0]  # (M, blocks) end minus start
+        off = stretch - stretch[:, :, :1]
+        off -= rise[:, :, None] * fraction
+        np.abs(off, out=off)
+        straight = off.max(axis=2) <= tolerance  # NaN: not straight
+    keep = np.ones(lines.shape, dtype=bool)
+    keep[:, :n].reshape(len(lines), blocks, CHORD)[:, :, 1:] &= ~straight[:, :, None]
+    if whole:
+        rows = np.arange(len(lines))
+        keep[rows, lines.argmin(axis=1)] = keep[rows, lines.argmax(axis=1)] = True
+    else:  # the extremes of the finite samples, in the lines that have some
+        rows = np.flatnonzero(finite.any(axis=1))
+        masked = np.where(finite[rows], lines[rows], np.nan)
+        keep[rows, np.nanargmin(masked, axis=1)] = keep[rows, np.nanargmax(masked, axis=1)] = True
+    return keep
+
+
+def _series(ax, t: np.ndarray, values: np.ndarray, colours: list[str], labels: list[str | None],
+            options: FigureOptions, *, log: bool = False, lw: float = 1.0, alpha: float | None = None) -> None:
+    """One line per column of ``values`` (K, M) against ``t``, drawn from the samples that
+    show at the figure's resolution (``_kept``); on a log y axis where ``log`` (values > 0).
+    In a PNG, unlabelled lines (a large fleet's) are one LineCollection, styled as the
+    lines would be: one artist instead of hundreds."""
+    if log and values.shape[1]:
+        ax.set_yscale("log")
+    lines = np.ascontiguousarray(values.T)
+    keep = _kept(t, np.log10(lines) if log else lines, ax.figure, options)
+    if keep is None:
+        for m, line in enumerate(lines):
+            ax.plot(t, line, color=colours[m], label=labels[m], lw=lw, alpha=alpha)
+    elif len(lines) > 1 and not any(labels):
+        ax.add_collection(LineCollection([np.column_stack([t[k], line[k]]) for line, k in zip(lines, keep)],
+                                         colors=colours, linewidths=lw, alpha=alpha, capstyle="projecting",
+                                         joinstyle="round"))
+    else:
+        for m, line in enumerate(lines):
+            ax.plot(t[keep[m]], line[keep[m]], color=colours[m], label=labels[m], lw=lw, alpha=alpha)
 
 
 def _finish_map(fig, ax, path: Path, title: str, options: FigureOptions) -> None:
@@ -87,7 +167,7 @@ def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: i
                options: FigureOptions = FigureOptions()) -> None:
     """Every vessel's path with the formation (hulls and links) at evenly spaced instants,
     each snapshot labelled with its time at the formation's centre (between the paths)."""
-    fig, ax = plt.subplots(figsize=(8, 6))
+    fig, ax = new_figure(figsize=(8, 6))
     colours = vessel_colours(len(traj.names))
     xy = traj.poses[..., :2]
     span = max(np.ptp(xy[..., 0]), np.ptp(xy[..., 1]), 1.0)
@@ -97,12 +177,19 @@ def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: i
     many = len(traj.followers) > MANY_FOLLOWERS  # no per-vessel legend, thinner lines
     picks = np.unique(np.linspace(0, len(traj.time) - 1, snapshots).round().astype(int))
     index = {name: i for i, name in enumerate(traj.names)}
+    # the links and the hulls of every snapshot: two artists (a large fleet's are a thousand)
+    ends = np.array([[index[link.follower], index[link.neighbour]] for link in topology.links], dtype=int)
+    links = xy[picks][:, ends.reshape(-1, 2)].reshape(-1, 2, 2)  # (snapshots x links, 2 ends, x y)
+    links = links[np.isfinite(links).all(axis=(1, 2))]  # a line to NaN draws nothing
+    if len(links):
+        ax.add_collection(LineCollection(links, colors="0.55", linewidths=0.3 if many else 0.8, linestyles="--",
+                                         capstyle="butt", zorder=1))
+    hulls = [(_hull(traj.poses[k, i], length), colours[i]) for k in picks for i in range(len(traj.names))]
+    hulls = [(h, c) for h, c in hulls if np.isfinite(h).all()]
+    if hulls:
+        ax.add_collection(PolyCollection([h for h, _ in hulls], closed=True, facecolors=[c for _, c in hulls],
+                                         edgecolors="k", linewidths=0.5, joinstyle="miter", zorder=3))
     for k in picks:
-        for link in topology.links:
-            a, b = xy[k, index[link.follower]], xy[k, index[link.neighbour]]
-            ax.plot([a[0], b[0]], [a[1], b[1]], color="0.55", lw=0.3 if many else 0.8, ls="--", zorder=1)
-        for i in range(len(traj.names)):
-            ax.add_patch(Polygon(_hull(traj.poses[k, i], length), closed=True, fc=colours[i], ec="k", lw=0.5, zorder=3))
         if not many:
             centre = np.nanmean(xy[k], axis=0)
             ax.annotate(f"{traj.time[k]:.0f} s", tuple(centre), ha="center", va="center", fontsize=7, color="0.25",
@@ -122,22 +209,23 @@ def plot_paths(traj: Trajectory, topology: Topology, path: Path, *, snapshots: i
 def plot_errors(traj: Trajectory, path: Path, *, title: str = "", options: FigureOptions = FigureOptions()) -> None:
     """Each follower's errors x - x_bar, y - y_bar from its slot (8), and theta - theta_bar
     where the law has a reference heading (the paper's), over time."""
-    rows = [traj.position_errors[..., 0], traj.position_errors[..., 1]]
+    position = traj.position_errors
+    rows = [position[..., 0], position[..., 1]]
     labels = ["$x_i - \\bar{x}_i$ (m)", "$y_i - \\bar{y}_i$ (m)"]
     if traj.errors is not None:
         rows.append(traj.errors[..., 2])
         labels.append("$\\theta_i - \\bar{\\theta}_i$ (rad)")
-    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2 * len(rows)), sharex=True)
+    fig, axes = new_figure(len(rows), 1, figsize=(8, 2 * len(rows)), sharex=True)
     colours = vessel_colours(len(traj.names))
     many = len(traj.followers) > MANY_FOLLOWERS  # thinner lines and an envelope
+    followers = [colours[traj.names.index(name)] for name in traj.followers]
+    names = [None if many else name for name in traj.followers]
     for values, label, ax in zip(rows, labels, axes):
-        for i, name in enumerate(traj.followers):
-            ax.plot(traj.time, values[:, i], color=colours[traj.names.index(name)],
-                    lw=0.5 if many else 1.2, alpha=0.5 if many else 1.0, label=None if many else name)
+        _series(ax, traj.time, values, followers, names, options, lw=0.5 if many else 1.2, alpha=0.5 if many else 1.0)
         if many:  # the envelope: what a reader of a large fleet's figure needs
             worst = np.nanmax(np.abs(values), axis=1)
-            ax.plot(traj.time, worst, color="k", lw=1.0, label=f"max over {len(traj.followers)} followers")
-            ax.plot(traj.time, -worst, color="k", lw=1.0)
+            _series(ax, traj.time, np.stack([worst, -worst], axis=1), ["k", "k"],
+                    [f"max over {len(traj.followers)} followers", None], options, lw=1.0)
         ax.axhline(0.0, color="0.5", lw=0.5)
         ax.set_ylabel(label)
         ax.grid(True, lw=0.3)
@@ -152,7 +240,7 @@ def plot_inputs(traj: Trajectory, m11: np.ndarray, m33: np.ndarray, limits: np.n
     m11 tau1 and yaw moment m33 tau2 as applied (clipped to the actuator limits, drawn
     dashed where finite). ``m11``, ``m33``: (N,) nominal inertias; ``limits``: (N, 2)
     limits on |tau1|, |tau2|."""
-    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    fig, axes = new_figure(4, 1, figsize=(8, 8), sharex=True)
     colours = vessel_colours(len(traj.names))
     many = len(traj.names) > MANY_FOLLOWERS + 1
     t, u = traj.time, traj.inputs
@@ -162,14 +250,19 @@ def plot_inputs(traj: Trajectory, m11: np.ndarray, m33: np.ndarray, limits: np.n
             (u[..., 1], ones, limits[:, 1], "$\\tau_2$ commanded (rad/s$^2$)"),
             (applied[..., 0], m11, limits[:, 0], "surge force applied (N)"),
             (applied[..., 1], m33, limits[:, 1], "yaw moment applied (N m)")]
+    names = [None if many else name for name in traj.names]
     for ax, (values, scale, limit, label) in zip(axes, rows):
-        for i, name in enumerate(traj.names):
-            k = float(scale[i])
-            ax.plot(t, k * values[:, i], color=colours[i], lw=0.5 if many else 1.0, label=None if many else name)
-            bound = k * limit[i]
+        _series(ax, t, values * scale, colours, names, options, lw=0.5 if many else 1.0)
+        # one dashed line per colour and bound (a type's vessels share them), the last vessel's on top
+        bounds: dict[tuple[str, float], None] = {}
+        for i in range(len(traj.names)):
+            bound = float(scale[i]) * limit[i]
             if np.isfinite(bound):
-                ax.axhline(bound, color=colours[i], lw=0.8, ls="--")
-                ax.axhline(-bound, color=colours[i], lw=0.8, ls="--")
+                bounds.pop((colours[i], bound), None)
+                bounds[colours[i], bound] = None
+        for colour, bound in bounds:
+            ax.axhline(bound, color=colour, lw=0.8, ls="--")
+            ax.axhline(-bound, color=colour, lw=0.8, ls="--")
         ax.set_ylabel(label, fontsize=8)
         ax.grid(True, lw=0.3)
     if np.isfinite(limits).any():
@@ -183,16 +276,17 @@ def plot_error_norm(traj: Trajectory, threshold: float, path: Path, *, title: st
                     options: FigureOptions = FigureOptions()) -> None:
     """Each follower's formation error ||p_i - p_bar_i|| on a log scale, with the settle
     threshold."""
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, ax = new_figure(figsize=(8, 3.6))
     colours = vessel_colours(len(traj.names))
     many = len(traj.followers) > MANY_FOLLOWERS
     floor = 1e-9  # m: exact zeros are drawn at the floor of the log axis
-    for i, name in enumerate(traj.followers):
-        ax.semilogy(traj.time, np.maximum(traj.formation_error[:, i], floor), color=colours[traj.names.index(name)],
-                    lw=0.5 if many else 1.2, alpha=0.5 if many else 1.0, label=None if many else name)
+    followers = [colours[traj.names.index(name)] for name in traj.followers]
+    _series(ax, traj.time, np.maximum(traj.formation_error, floor), followers,
+            [None if many else name for name in traj.followers], options, log=True,
+            lw=0.5 if many else 1.2, alpha=0.5 if many else 1.0)
     if many:
-        ax.semilogy(traj.time, np.maximum(np.nanmax(traj.formation_error, axis=1), floor), color="k", lw=1.0,
-                    label=f"max over {len(traj.followers)} followers")
+        _series(ax, traj.time, np.maximum(np.nanmax(traj.formation_error, axis=1), floor)[:, None], ["k"],
+                [f"max over {len(traj.followers)} followers"], options, log=True, lw=1.0)
     ax.axhline(threshold, color="0.3", ls="--", lw=0.8, label=f"settle threshold {threshold:g} m")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("$\\|p_i - \\bar{p}_i\\|$ (m)")
@@ -204,7 +298,7 @@ def plot_error_norm(traj: Trajectory, threshold: float, path: Path, *, title: st
 def plot_overlay(trajectories: dict[str, Trajectory], path: Path, *, title: str = "",
                  options: FigureOptions = FigureOptions()) -> None:
     """The paths of one scene on several plants: one colour per vessel, one line style per plant."""
-    fig, ax = plt.subplots(figsize=(8, 6))
+    fig, ax = new_figure(figsize=(8, 6))
     styles = ["-", "--", ":", "-."]
     first = next(iter(trajectories.values()))
     colours = vessel_colours(len(first.names))
