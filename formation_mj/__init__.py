@@ -9,8 +9,10 @@ if "MUJOCO_GL" not in _os.environ:  # headless by default; a user's own MUJOCO_G
 from formation_mj.config.catalog import scene_names, scene_path
 from formation_mj.config.scene import Scene, load_scene
 from formation_mj.control.broadcast import Broadcast, make_broadcast
+from formation_mj.control.batch import BatchLaw, BatchObservation, Messages
 from formation_mj.control.controller import FollowerController, Gains, PaperLaw
-from formation_mj.control.interface import LAWS, FollowerLaw, FollowerSetup, LawSpec, Observation, resolve_law
+from formation_mj.control.interface import FollowerLaw, FollowerSetup, Observation
+from formation_mj.control.laws import LAWS, LawSpec, resolve_law
 from formation_mj.control.reference import Reference, ReferenceGenerator, ReferenceOptions
 from formation_mj.control.topology import Link, Topology
 from formation_mj.dynamics.vessel import Inertia, LinearDamping, PowerDamping, VesselModel, body_acceleration
@@ -29,6 +31,8 @@ from formation_mj.simulation import RunResult, Trajectory
 
 __all__ = [
     "LAWS",
+    "BatchLaw",
+    "BatchObservation",
     "Broadcast",
     "ControllerSingularity",
     "FollowerController",
@@ -40,6 +44,7 @@ __all__ = [
     "LawSpec",
     "LinearDamping",
     "Link",
+    "Messages",
     "Observation",
     "PaperLaw",
     "ParameterError",

@@ -316,7 +316,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
     from formation_mj.plants import fluid
-    from formation_mj.plants.spec import plant_spec
+    from formation_mj.config.specs import plant_spec
 
     scene = load_scene(scene_path(args.scene), tuple(args.set), force=args.force)
     spec = plant_spec(scene)

@@ -9,6 +9,7 @@ else; each class also derives from the built-in exception it refines, so existin
 from __future__ import annotations
 
 __all__ = [
+    "LawFailed",
     "FormationError", "ParameterError", "SceneError", "TopologyError", "PlantError", "OutputError",
     "ControllerSingularity",
     "ReferenceSingularity", "PlantDiverged", "NativeUnavailable", "RenderingUnavailable",
@@ -65,6 +66,11 @@ class ControllerSingularity(FormationError, ArithmeticError):
 
 class ReferenceSingularity(FormationError, ArithmeticError):
     """The literal reference (12) divides by a zero reference surge speed."""
+
+
+class LawFailed(FormationError, ValueError):
+    """A follower law raised, or returned inputs or messages of the wrong shape: one line
+    naming the law and its followers; the loop ends the run there as diverged."""
 
 
 class PlantDiverged(FormationError, RuntimeError):

@@ -27,12 +27,12 @@ import numpy as np
 from gymnasium import spaces
 
 from formation_mj import simulation
+from formation_mj.closed_loop import ClosedLoop
 from formation_mj.config.catalog import scene_path
 from formation_mj.config.scene import Scene, load_scene
+from formation_mj.config.specs import run_spec
 from formation_mj.control.broadcast import make_broadcast
 from formation_mj.control.interface import FollowerLaw, Observation
-from formation_mj.control.leader import LeaderAutopilot
-from formation_mj.control.network import NetworkController
 from formation_mj.errors import FormationError, PlantDiverged
 
 __all__ = ["FormationEnv"]
@@ -87,7 +87,7 @@ class FormationEnv(gymnasium.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2 * len(self.commanded),), dtype=np.float32)
         self._sizes = [5 + 8 * len(self.base.topology.neighbours(n)) for n in self.commanded]
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(sum(self._sizes),), dtype=np.float32)
-        self._plant: Any = None  # a Plant, entered from reset to close
+        self._loop: ClosedLoop | None = None  # entered from reset to close
 
     # -- Gymnasium API ---------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -102,33 +102,32 @@ class FormationEnv(gymnasium.Env):
                 for v in scene.vessels)
             scene = dataclasses.replace(scene, vessels=vessels)
         self.scene = scene
-        laws = simulation.follower_laws(scene, scene.law)
+        spec = run_spec(scene)
+        laws = spec.control.build_laws()
+        setups = spec.control.follower_setups()
         self.agents = {}
         for name in self.commanded:
-            self.agents[name] = laws[name] = _Agent(scene.follower_setups()[name])
-        models = dict(zip(scene.names, scene.models))
-        autopilot = LeaderAutopilot(models[scene.leader.vessel], scene.leader.schedule, scene.leader.autopilot_gain)
-        self.network = NetworkController(scene.names, scene.models, scene.topology, autopilot, laws,
-                                         scene.simulation.control_period, scene.network, scene.formation)
-        self._plant = simulation.make_plant(scene, self.plant_name)
-        self._plant.__enter__()
+            self.agents[name] = laws[name] = _Agent(setups[name])
+        self._loop = ClosedLoop(spec, self.plant_name, laws=laws).__enter__()
+        self.network = self._loop.network
         self.k = 0
-        self.q, self.v = self._plant.state()
+        self.q, self.v = self._loop.observe()
         return self._observation(), {}
 
     def step(self, action):
         action = np.clip(np.asarray(action, dtype=float).reshape(len(self.commanded), 2), -1.0, 1.0)
         for name, a in zip(self.commanded, action):
             self.agents[name].action = a * self.limits[self.commanded.index(name)]
-        h = self.scene.simulation.control_period
-        t = self.k * h
-        tau = self.network.step(t, self.q, self.v)
+        loop = self._loop
+        if loop is None:
+            raise RuntimeError("call reset() before step()")
+        tau = loop.control(self.q, self.v)
         try:
-            self._plant.advance(tau, h)
+            loop.advance(tau)
         except PlantDiverged as exc:
             return self._observation(), -1e3, True, False, {"reason": str(exc)}  # the last trusted state
-        self.k += 1
-        self.q, self.v = self._plant.state()
+        self.k = loop.k
+        self.q, self.v = loop.observe()
         errors = self._slot_errors()
         reward = -float(np.sum(errors**2) + self.input_weight * np.sum(action**2))
         terminated = bool(not np.all(np.isfinite(errors)) or np.max(errors) > self.max_error)
@@ -136,9 +135,9 @@ class FormationEnv(gymnasium.Env):
         return self._observation(), reward, terminated, truncated, {"slot_errors_m": errors}
 
     def close(self) -> None:
-        if self._plant is not None:
-            self._plant.__exit__(None, None, None)
-            self._plant = None
+        if self._loop is not None:
+            self._loop.__exit__(None, None, None)
+            self._loop = None
 
     # -- helpers -------------------------------------------------------------------------------
     def _slot_errors(self) -> np.ndarray:

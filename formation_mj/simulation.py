@@ -1,43 +1,35 @@
-"""The closed loop: sample the plant, run every controller, hold the inputs, record."""
+"""A run of a scene: the law chosen, the closed loop run, the trajectory recorded.
+
+``run`` reads the scene once into specs (``formation_mj.config.specs.run_spec``), hands
+them to the one loop owner (``formation_mj.closed_loop.ClosedLoop``) and turns what it
+recorded into a ``Trajectory`` (slots, formation errors, saturation, separation).
+"""
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import enum
-import time as clock
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Union
 
 import numpy as np
 
+from formation_mj.closed_loop import PLANTS, ClosedLoop, NativeStatus, build_plant
 from formation_mj.config.scene import Scene
-from formation_mj.control.controller import ControllerSingularity, PaperLaw, singularity_message
+from formation_mj.config.specs import RunSpec, run_spec
+from formation_mj.control.batch import BatchLaw
+from formation_mj.control.controller import PaperLaw
 from formation_mj.control.formation import link_offsets
-from formation_mj.control.interface import FollowerLaw, LawSpec, resolve_law
+from formation_mj.control.interface import FollowerLaw
+from formation_mj.control.laws import LawSpec, resolve_law
 from formation_mj.control.leader import LeaderAutopilot
 from formation_mj.control.network import NetworkController
-from formation_mj.control.reference import SPEED_SINGULARITY, ReferenceSingularity
-from formation_mj.native import header
-from formation_mj.plants.base import Plant, PlantDiverged
-from formation_mj.plants.spec import plant_spec
+from formation_mj.dynamics.geometry import nearest_distances
+from formation_mj.plants.base import Plant
 
 __all__ = ["Trajectory", "RunResult", "law_spec", "follower_laws", "network_controller", "make_plant", "slots", "run",
-           "PLANTS"]
-
-PLANTS = ("mujoco", "mujoco-fluid", "model")
-
-
-# What fleet.c's fm_run returns: OK, WARNING (MuJoCo raised a warning), NONFINITE (non-finite
-# or huge MuJoCo state), BAD_INPUT (non-finite control input), YAW_SINGULAR (literal (23) with
-# z3 == 0), SPEED_SINGULAR (literal (12) with vx_bar == 0); the codes are fleet.h's FM_STATUS.
-def _status_enum() -> Any:
-    """Built from fleet.h at import (its one source): its members are unknown to a type checker."""
-    return enum.IntEnum("NativeStatus", header.codes("FM_STATUS"))
-
-
-NativeStatus = _status_enum()
+           "PLANTS", "NativeStatus", "nearest_distances"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,7 +158,7 @@ def law_spec(scene: Scene, controller: ControllerChoice = None, parameters: Mapp
     elif isinstance(controller, str):
         factory, origin = resolve_law(controller, Path(scene.path).resolve().parent)
         spec = LawSpec(controller, factory, {}, origin)
-    elif isinstance(controller, type) and issubclass(controller, FollowerLaw):
+    elif isinstance(controller, type) and issubclass(controller, (FollowerLaw, BatchLaw)):
         spec = LawSpec(f"{controller.__module__}:{controller.__qualname__}", controller, {}, "passed to run")
     else:
         raise TypeError(f"controller must be a law name, a FollowerLaw subclass or a LawSpec, got {controller!r}")
@@ -175,32 +167,19 @@ def law_spec(scene: Scene, controller: ControllerChoice = None, parameters: Mapp
     return spec
 
 
-def follower_laws(scene: Scene, spec: LawSpec) -> dict[str, FollowerLaw]:
-    """One instance of the law per follower (``Scene.build_laws``)."""
-    return scene.build_laws(spec)
+def follower_laws(scene: Scene, spec: LawSpec | None = None) -> dict[str, FollowerLaw | BatchLaw]:
+    """The law (default the scene's) for every follower, fresh (``ControlSpec.build_laws``)."""
+    return run_spec(scene, spec).control.build_laws()
 
 
 def network_controller(scene: Scene, spec: LawSpec | None = None) -> NetworkController:
-    """The scene's network of controllers (leader autopilot and one law per follower), fresh."""
-    spec = spec or scene.law
-    models = dict(zip(scene.names, scene.models))
-    autopilot = LeaderAutopilot(models[scene.leader.vessel], scene.leader.schedule, scene.leader.autopilot_gain)
-    return NetworkController(scene.names, scene.models, scene.topology, autopilot, follower_laws(scene, spec),
-                             scene.simulation.control_period, scene.network, scene.formation)
+    """The scene's network of controllers (leader autopilot and the followers' laws), fresh."""
+    return ClosedLoop(run_spec(scene, spec)).network
 
 
 def make_plant(scene: Scene, plant: str, engine: str = "auto") -> Plant:
-    """Build the named plant from a scene's plant spec (``engine``: see ``plants.mujoco_plant``)."""
-    if plant not in PLANTS:
-        raise ValueError(f"unknown plant {plant!r} (known: {', '.join(PLANTS)})")
-    spec = plant_spec(scene)
-    if plant == "model":
-        from formation_mj.plants.model import ModelPlant
-
-        return ModelPlant(spec)
-    from formation_mj.plants.mujoco_plant import MujocoPlant
-
-    return MujocoPlant(spec, fluid=plant == "mujoco-fluid", engine=engine)
+    """The named plant of a scene (``closed_loop.build_plant``)."""
+    return build_plant(run_spec(scene), plant, engine)
 
 
 def slots(scene: Scene, poses: np.ndarray, times: np.ndarray | None = None,
@@ -231,15 +210,6 @@ def slots(scene: Scene, poses: np.ndarray, times: np.ndarray | None = None,
     return out
 
 
-def nearest_distances(poses: np.ndarray) -> np.ndarray:
-    """(K, N) each vessel's distance to its nearest other vessel, centre to centre, m."""
-    p = poses[..., :2]
-    gaps = np.linalg.norm(p[:, :, None] - p[:, None, :], axis=-1)
-    n = p.shape[1]
-    gaps[:, np.arange(n), np.arange(n)] = np.inf
-    return gaps.min(axis=2)
-
-
 def run(
     scene: Scene,
     plant: str = "mujoco",
@@ -268,118 +238,56 @@ def run(
         with ``diverged=True`` and the reason.
     """
     spec = law_spec(scene, controller, parameters)
-    if spec.factory is PaperLaw and "gains" in spec.parameters:  # the C loop reads the scene's gains
-        gains = spec.parameters["gains"]
-        data = copy.deepcopy(scene.data)  # and a run folder's scene.toml must say which ran
-        data.setdefault("controller", {}).update({("target_filter_s" if f.name == "target_filter" else f.name):
-                                                  getattr(gains, f.name) for f in dataclasses.fields(gains)})
-        scene = dataclasses.replace(scene, gains=gains, data=data)
-        spec = dataclasses.replace(spec, parameters={})
-    network = network_controller(scene, spec)
+    scene, spec = _gains_in_scene(scene, spec)
+    specs = run_spec(scene, spec)
+    with ClosedLoop(specs, plant, engine=engine or scene.simulation.engine) as loop:
+        outcome = loop.run(progress)
+        engine_used, note = loop.engine, loop.engine_note
+        contacts = getattr(loop.plant, "contacts", None)
+        law_parameters = _law_parameters(loop.network)
+    return RunResult(scene, plant, trajectory(specs, scene, outcome.record), outcome.wall_time, outcome.diverged,
+                     outcome.reason, engine_used, note, outcome.setup_time, spec.name, law_parameters, outcome.loop,
+                     contacts, spec.origin)
+
+
+def _gains_in_scene(scene: Scene, spec: LawSpec) -> tuple[Scene, LawSpec]:
+    """The paper's law with ``gains`` passed in: the scene takes them (the compiled loop and a
+    run folder's ``scene.toml`` read the scene's gains)."""
+    if not (spec.factory is PaperLaw and "gains" in spec.parameters):
+        return scene, spec
+    from formation_mj.config.scene import gains_scene_keys
+
+    gains = spec.parameters["gains"]
+    data = copy.deepcopy(scene.data)
+    data.setdefault("controller", {}).update(gains_scene_keys(gains))
+    return dataclasses.replace(scene, gains=gains, data=data), dataclasses.replace(spec, parameters={})
+
+
+def _law_parameters(network: NetworkController) -> dict[str, Any]:
+    """The parameters of the first follower's law (every follower runs one law in a run)."""
     first = next(iter(network.laws.values()), None)
-    law_parameters = first.parameters() if first is not None else {}
-    sim = scene.simulation
-    steps = sim.control_steps
-    n, f = len(scene.names), len(scene.topology.order)
-    rec = {
-        "poses": np.full((steps + 1, n, 3), np.nan),
-        "velocities": np.full((steps + 1, n, 3), np.nan),
-        "inputs": np.full((steps + 1, n, 2), np.nan),
-    }
-    for name, shape in spec.factory.EXTRAS.items():
-        dtype = spec.factory.EXTRA_TYPES.get(name, float)
-        rec["extra_" + name] = np.full((steps + 1, f) + tuple(shape), False if dtype is bool else np.nan, dtype=dtype)
-    report_every = max(1, steps // 100)
-    setup = clock.perf_counter()
-    with make_plant(scene, plant, engine or sim.engine) as engine_plant:
-        start = clock.perf_counter()
-        forces = getattr(engine_plant, "engine", "python")
-        note = getattr(engine_plant, "engine_note", "")
-        c_loop = forces == "native" and spec.factory is PaperLaw
-        if c_loop:
-            diverged, reason, k = _run_native(engine_plant, scene, rec, steps, sim, report_every, progress)
-        else:
-            diverged, reason, k = _run_python(engine_plant, network, rec, scene, report_every, progress)
-        contacts = getattr(engine_plant, "contacts", None)
-    wall = clock.perf_counter() - start
-    setup = start - setup
-    kept = k + 1 if not diverged else max(k, 1)
-    if progress is not None:  # where it ended: the whole run, or where it stopped
-        progress((kept - 1) * sim.control_period, sim.duration)
-    rec = {key: value[:kept] for key, value in rec.items()}
+    return first.parameters() if first is not None else {}
+
+
+def trajectory(specs: RunSpec, scene: Scene, record: Mapping[str, np.ndarray]) -> Trajectory:
+    """The ``Trajectory`` of a loop's record (``LoopOutcome.record``)."""
+    control = specs.control
+    rec = dict(record)
     poses = rec.pop("poses")
+    kept = len(poses)
     slot = slots(scene, poses)
-    follower_index = [scene.names.index(name) for name in scene.topology.order]
-    trajectory = Trajectory(
-        names=scene.names,
-        followers=scene.topology.order,
-        time=np.arange(kept) * sim.control_period,
+    follower_index = [control.names.index(name) for name in control.topology.order]
+    inputs = rec.pop("inputs")
+    return Trajectory(
+        names=control.names,
+        followers=control.topology.order,
+        time=np.arange(kept) * control.period,
         poses=poses,
         velocities=rec.pop("velocities"),
-        inputs=rec["inputs"],
+        inputs=inputs,
         slots=slot,
         formation_error=np.hypot(*np.moveaxis(poses[:, follower_index, :2] - slot, -1, 0)),
-        saturated=np.any(np.abs(rec.pop("inputs")) > scene.input_limits, axis=-1),
+        saturated=np.any(np.abs(inputs) > control.input_limits, axis=-1),
         nearest_distance=nearest_distances(poses),
         extras={key[len("extra_"):]: value for key, value in rec.items() if key.startswith("extra_")},
     )
-    return RunResult(scene, plant, trajectory, wall, diverged, reason, forces, note, setup, spec.name,
-                     law_parameters, "native" if c_loop else "python", contacts, spec.origin)
-
-
-def _run_python(engine, network, rec, scene, report_every, progress) -> tuple[bool, str, int]:
-    """The loop in Python; returns ``(diverged, reason, k)`` with rows ``0 .. kept - 1`` valid."""
-    sim, followers = scene.simulation, scene.topology.order
-    steps = sim.control_steps
-    extras = [(key, key[len("extra_"):]) for key in rec if key.startswith("extra_")]
-    laws = [network.laws[name] for name in followers]
-    poses, velocities, inputs = rec["poses"], rec["velocities"], rec["inputs"]
-    k = 0
-    for k in range(steps + 1):
-        t = k * sim.control_period
-        q, v = engine.state()
-        poses[k], velocities[k] = q, v
-        try:
-            tau = network.step(t, q, v)
-        except (ControllerSingularity, ReferenceSingularity) as exc:
-            return True, f"t = {t:.3f} s: {exc}", k
-        inputs[k] = tau
-        if extras:
-            for i, law in enumerate(laws):
-                values = law.extras()
-                for key, name in extras:
-                    rec[key][k, i] = values[name]
-        if not np.all(np.isfinite(tau)):
-            return True, f"t = {t:.3f} s: non-finite control input", k
-        if k == steps:
-            break
-        try:
-            engine.advance(tau, sim.control_period)
-        except PlantDiverged as exc:
-            return True, str(exc), k + 1
-        if progress is not None and k % report_every == 0:
-            progress(t, sim.duration)
-    return False, "", k
-
-
-def _run_native(engine, scene, rec, steps, sim, report_every, progress) -> tuple[bool, str, int]:
-    """The paper's loop in C (``MujocoPlant.run_native``), in chunks of ``report_every`` instants."""
-    f = len(scene.topology.order)
-    record = {"poses": rec["poses"], "velocities": rec["velocities"], "inputs": rec["inputs"],
-              "z": rec["extra_z"], "errors": rec["extra_errors"], "references": np.full((steps + 1, f, 3), np.nan),
-              "psi": rec["extra_psi"], "low_speed": rec["extra_low_speed"]}
-    for k0 in range(0, steps + 1, report_every):
-        k1 = min(k0 + report_every, steps + 1)
-        status, k, cross, problem = engine.run_native(scene, record, k0, k1, steps)
-        t = k * sim.control_period
-        if status in (NativeStatus.WARNING, NativeStatus.NONFINITE):  # rows 0 .. k are valid
-            return True, problem, k + 1
-        if status == NativeStatus.BAD_INPUT:
-            return True, f"t = {t:.3f} s: non-finite control input", k
-        if status == NativeStatus.YAW_SINGULAR:
-            return True, f"t = {t:.3f} s: {singularity_message(cross)}", k
-        if status == NativeStatus.SPEED_SINGULAR:
-            return True, f"t = {t:.3f} s: {SPEED_SINGULARITY}", k
-        if progress is not None and k1 <= steps:
-            progress((k1 - 1) * sim.control_period, sim.duration)
-    return False, "", steps

@@ -178,6 +178,7 @@ def _changing_formation(frame):
     return edit
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("frame", ["world", "leader"])
 @pytest.mark.parametrize("k", [80, 140, 230])
 def test_reduced_error_dynamics_20_hold_with_time_varying_offsets(frame, k):

@@ -10,7 +10,7 @@ from formation_mj.dynamics.disturbances import DisturbanceField, DisturbanceSpec
 from formation_mj.outputs import metrics
 from formation_mj.plants.model import ModelPlant
 from formation_mj.plants.mujoco_plant import MujocoPlant
-from formation_mj.plants.spec import plant_spec
+from formation_mj.config.specs import plant_spec
 from helpers import paper_scene
 
 
@@ -73,6 +73,7 @@ def test_mujoco_fluid_refuses_a_sheared_current():
         simulation.make_plant(scene, "mujoco-fluid")
 
 
+@pytest.mark.slow
 def test_current_is_the_same_in_the_model_and_mujoco_plants():
     def edit(d):
         d["simulation"]["duration_s"] = 10.0
@@ -108,6 +109,7 @@ def test_step_and_gust_disturbances_have_their_shape_and_bound():
     np.testing.assert_allclose(field.bounds, [[0.2, 0.3, 0.0]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("faults", [{"delay_steps": 10}, {"loss_probability": 0.5},
                                     {"position_noise_m": 0.01, "velocity_noise_m_s": 0.01}])
 def test_network_faults_change_the_run_and_are_reproducible(faults):
@@ -134,7 +136,7 @@ def test_broadcast_delay_uses_the_message_of_d_steps_ago():
             q, v = engine.state()
             tau = controller.step(k * 0.01, q, v)
             seen.append(controller.laws["vessel1"].last.reference.world_velocity)
-            sent.append(controller._previous["vessel0"].velocity)
+            sent.append(controller.sent()["vessel0"].velocity)
             engine.advance(tau, 0.01)
     np.testing.assert_array_equal(np.array(seen)[25:], np.array(sent)[:-25])
 

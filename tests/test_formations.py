@@ -72,6 +72,7 @@ def test_the_received_frame_is_the_weighted_frame_of_the_messages_that_carry_one
     assert frame[0] == pytest.approx(math.pi + 0.05) and frame[1:] == pytest.approx((2.5, 1.5, 0.75))
 
 
+@pytest.mark.slow
 def test_the_shipped_wedge_stays_behind_the_leader_through_the_turn():
     """Mid-turn (t = 50 s, the leader has turned about 80 degrees) every follower is at its
     wedge slot in the leader's frame, within the settle threshold."""
@@ -113,7 +114,7 @@ def test_the_frame_is_relayed_down_a_chain_with_delay():
     v = np.zeros((3, 3))
     for k in range(12):
         network.step(k * 0.01, q, v)
-    sent = network._previous  # what each sent at instant 11
+    sent = network.sent()  # what each sent at instant 11
     autopilot = fm.control.leader.LeaderAutopilot(scene.models[0], scene.leader.schedule, scene.leader.autopilot_gain)
     np.testing.assert_allclose(sent["vessel0"].frame, autopilot.frame(0.11, q[0, 2]), rtol=0, atol=1e-15)
     # vessel1 heard, at instant 11, the leader's message of instant 11 - 5 = 6, and relays its frame
@@ -180,6 +181,7 @@ def test_generate_writes_leader_frame_fleets(tmp_path):
         assert scene.formation.shapes[0].slots[f"v{k}"] == pytest.approx((y, -x))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["native", "python"])
 def test_hull_contacts_are_counted_as_collisions_when_collisions_are_on(engine):
     """Two followers given the same slot: with [mujoco] collisions their hulls touch, and
@@ -209,6 +211,7 @@ class _PythonPaper(fm.PaperLaw):
     """The paper's law in the Python loop."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("frame", ["world", "leader"])
 def test_the_compiled_loop_runs_changing_formations_as_the_python_loop_does(frame):
     """C against Python for a shape change in either frame, with noise, loss and delay on

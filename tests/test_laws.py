@@ -158,6 +158,7 @@ def _scene_with_law_file(tmp_path, law, parameters=None, extra=""):
     return path
 
 
+@pytest.mark.slow
 def test_a_law_from_a_file_beside_the_scene_runs_from_the_command_line(tmp_path, capsys):
     path = _scene_with_law_file(tmp_path, "laws/mine.py:Hold", {"surge": 0.2})
     assert main(["run", str(path), "--plant", "model", "--out", str(tmp_path / "out"), "--quiet"]) == 0
@@ -199,8 +200,9 @@ def test_a_law_returning_the_wrong_shape_is_named():
     class Bad(fm.FollowerLaw):
         def step(self, obs):
             return (0.0, 0.0, 0.0)
-    with pytest.raises(ValueError, match="Bad.step returned shape"):
-        simulation.run(paper_scene(short(0.1)), "model", controller=Bad)
+    result = simulation.run(paper_scene(short(0.1)), "model", controller=Bad)
+    assert result.diverged and len(result.trajectory.time) == 1
+    assert result.reason == "t = 0.000 s: Bad failed for vessel1: step returned shape (3,) for vessel1, expected (2,)"
 
 
 def test_the_trajectory_of_any_law_round_trips_and_old_files_still_load(tmp_path):
@@ -294,6 +296,7 @@ high = [0.0, 0.0]
     assert rows[0]["x2"] != rows[1]["x2"]
 
 
+@pytest.mark.slow
 def test_the_cascade_forms_on_a_persistent_turn_but_not_on_a_straight_leg():
     """The cascade's persistent-excitation condition on r_d (docs/baselines.md)."""
     circle = ("simulation.duration_s=90", "leader.segments=[{duration_s=90.0, surge_speed_m_s=0.3, yaw_rate_deg_s=-10.0}]")

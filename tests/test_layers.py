@@ -11,9 +11,10 @@ LAYERS = [  # lowest first; a module may import its own layer and those below
     {"dynamics"},
     {"control"},
     {"baselines"},
-    {"native"},
     {"config"},
+    {"native"},
     {"plants"},
+    {"closed_loop"},
     {"simulation"},
     {"outputs"},
     {"campaigns"},
@@ -49,6 +50,58 @@ def test_every_module_has_a_layer_and_nothing_imports_upwards():
             if _layer(imported) > _layer(own):
                 upward.append(f"{own} imports {imported}")
     assert upward == []
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Each module's formation_mj imports, as module names (``from package import submodule``
+    imports the submodule; ``from module import name`` the module)."""
+    paths = {path.relative_to(PACKAGE).with_suffix("").as_posix().replace("/", ".").removesuffix(".__init__"): path
+             for path in PACKAGE.rglob("*.py")}
+    graph = {}
+    for own, path in paths.items():
+        targets = set()
+        for imported in _imports(path):
+            while imported not in paths and "." in imported:  # a name from a module: the module
+                imported = imported.rsplit(".", 1)[0]
+            if imported in paths and imported != own:
+                targets.add(imported)
+        graph[own] = targets
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v), on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_modules_import_each_other():
+    assert _cycles(_module_graph()) == []
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]  # the check sees one
 
 
 def test_the_layer_test_sees_an_upward_import(tmp_path):

@@ -14,7 +14,7 @@ from formation_mj.outputs import metrics
 from formation_mj.plants.base import PlantDiverged
 from formation_mj.plants.mjcf import WORLD, compile_scene
 from formation_mj.plants.mujoco_plant import MujocoPlant
-from formation_mj.plants.spec import plant_spec
+from formation_mj.config.specs import plant_spec
 from formation_mj.validation import validate
 from helpers import ROOT, paper_scene
 
@@ -84,6 +84,7 @@ def test_compiled_scene_reads_mass_and_inertia_back_and_the_surge_geometry_is_th
     np.testing.assert_allclose(full, np.diag(compiled.inertia.ravel()), atol=0)
 
 
+@pytest.mark.slow
 def test_mujoco_plant_agrees_with_the_model_plant_over_the_paper_scene():
     """Same integrator (RK4) and step: only round-off separates them (budget 1e-6 m)."""
     _, report = validate(paper_scene(), plants=("model", "mujoco"))

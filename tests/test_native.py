@@ -24,7 +24,7 @@ from formation_mj import native, simulation
 from formation_mj.errors import PlantError
 from formation_mj.outputs import metrics
 from formation_mj.plants.mujoco_plant import MujocoPlant, resolve_engine
-from formation_mj.plants.spec import plant_spec
+from formation_mj.config.specs import plant_spec
 from helpers import HAS_COMPILER, every_disturbance, paper_scene
 
 pytestmark = pytest.mark.skipif(not HAS_COMPILER, reason="no C compiler: native engine unavailable")
@@ -105,6 +105,7 @@ def _assert_same(runs, atol=1e-9):
     np.testing.assert_array_equal(a.trajectory.saturated, b.trajectory.saturated)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
 def test_native_loop_matches_the_python_loop(case):
     runs = _both(CASES[case])
@@ -148,6 +149,7 @@ def test_blow_up_stops_both_engines_with_the_same_message(physics_step):
     assert metrics.summarize(runs["native"])["diverged"] is True
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("faults", [
     {"position_noise_m": 0.02, "velocity_noise_m_s": 0.03},
     {"loss_probability": 0.6},
@@ -296,6 +298,7 @@ def test_the_cache_is_private_and_records_the_hash_of_what_it_built(private_cach
     assert lib.with_name(lib.name + ".sha256").read_text().strip() == hashlib.sha256(lib.read_bytes()).hexdigest()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["garbage", "stale-record", "no-record"])
 def test_a_corrupt_or_replaced_library_is_rebuilt_not_loaded(private_cache, damage):
     native.load()

@@ -23,7 +23,7 @@ def test_every_gain_c_reads_is_a_field_of_gains():
 
 
 def test_codes_name_what_python_names():
-    # the statuses simulation._run_native handles, by name
+    # the statuses closed_loop.ClosedLoop._run_native handles, by name
     assert set(NativeStatus.__members__) == {"OK", "WARNING", "NONFINITE", "BAD_INPUT", "YAW_SINGULAR", "SPEED_SINGULAR"}
     assert NativeStatus.OK == 0 and NativeStatus.SPEED_SINGULAR == 5
     assert set(structs.YAW_LAW_CODES) == set(YAW_LAWS) and set(structs.LOW_SPEED_CODES) == set(LOW_SPEED)

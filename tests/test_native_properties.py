@@ -17,13 +17,16 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from formation_mj import native
+from formation_mj.config.scene import gains_scene_keys
 from formation_mj.control import draws
 from formation_mj.control.broadcast import make_broadcast
 from formation_mj.control.controller import YAW_LAWS, ControllerSingularity, Gains
 from formation_mj.control.reference import LOW_SPEED, ReferenceOptions, ReferenceSingularity, feasible_motion
 from formation_mj.dynamics.disturbances import DisturbanceField
 from formation_mj.dynamics.vessel import body_acceleration, body_acceleration_jacobian
-from formation_mj.native.structs import LOW_SPEED_CODES, pack_forces, pack_loop
+from formation_mj.config.specs import run_spec
+from formation_mj.native.loop import pack_loop
+from formation_mj.native.structs import LOW_SPEED_CODES, pack_forces
 from formation_mj.plants.mjcf import compile_scene
 from formation_mj.simulation import NativeStatus, network_controller
 from helpers import HAS_COMPILER, every_disturbance, paper_scene
@@ -34,6 +37,12 @@ SETTINGS = settings(max_examples=60, deadline=None, derandomize=True, database=N
                     suppress_health_check=[HealthCheck.too_slow])
 finite = st.floats(-2.0, 2.0, allow_nan=False)
 vector3 = st.tuples(finite, finite, finite)
+
+
+def _pack(scene):
+    """The compiled loop's struct of a scene, as the closed loop packs it."""
+    spec = run_spec(scene)
+    return pack_loop(spec.control, spec.plant, compile_scene(scene), fluid=False)
 
 
 def _ptr(array: np.ndarray) -> int:
@@ -56,7 +65,7 @@ def _scene(edit=None):
 @pytest.fixture(scope="module")
 def paper():
     scene = _scene()
-    return scene, pack_loop(scene, compile_scene(scene), fluid=False)
+    return scene, _pack(scene)
 
 
 @SETTINGS
@@ -144,15 +153,14 @@ def test_one_network_step_under_every_yaw_law(lib, law, gains, law_parameters, s
     parameters = dict(zip(("epsilon", "psi_ratio_bound", "yaw_gain_bound", "sway_gain", "slope_scale",
                            "target_bound", "target_filter"), law_parameters))
     parameters["yaw_gain_bound"] *= 50.0
+    drawn = Gains(**dict(zip(names, gains)), yaw_law=law, **parameters)
 
     def edit(d):
-        d["controller"].update(dict(zip(names, gains)), yaw_law=law, **{k: v for k, v in parameters.items()
-                                                                       if k != "target_filter"},
-                               target_filter_s=parameters["target_filter"])
+        d["controller"].update(gains_scene_keys(drawn))
         d["reference"].update(low_speed=low_speed)
     scene = _scene(edit)
-    assert isinstance(scene.gains, Gains)
-    loop = pack_loop(scene, compile_scene(scene), fluid=False)
+    assert scene.gains == drawn
+    loop = _pack(scene)
     python = network_controller(scene)
     for k, numbers in enumerate(states):
         x = np.array(numbers).reshape(3, 6)

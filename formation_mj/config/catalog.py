@@ -1,4 +1,4 @@
-"""The scenes shipped with formation-mj, found by name (``paper_triangle``)."""
+"""The data shipped with formation-mj (``models/``, ``scenes/``) and the scenes by name (``paper_triangle``)."""
 
 from __future__ import annotations
 
@@ -6,17 +6,27 @@ from pathlib import Path
 
 from formation_mj.errors import SceneError
 
-__all__ = ["scenes_folder", "scene_names", "scene_path"]
+__all__ = ["shipped_folder", "scenes_folder", "scene_names", "scene_path"]
+
+
+def shipped_folder(name: str) -> Path:
+    """The shipped data folder ``name`` (``models`` or ``scenes``): inside the package in a
+    wheel (``formation_mj/_data/NAME``, pyproject's force-include), else at the top of the
+    repository it was installed from (editable).
+
+    Raises:
+        SceneError: in neither place.
+    """
+    package = Path(__file__).resolve().parents[1]
+    for candidate in (package / "_data" / name, package.parent / name):
+        if candidate.is_dir():
+            return candidate
+    raise SceneError(f"{package}: the shipped {name} are missing (expected {package / '_data' / name})")
 
 
 def scenes_folder() -> Path:
-    """The shipped ``scenes/`` folder: beside the package in a wheel (``formation_mj/_data``),
-    else at the top of the repository it was installed from."""
-    package = Path(__file__).resolve().parents[1]
-    for candidate in (package / "_data" / "scenes", package.parent / "scenes"):
-        if candidate.is_dir():
-            return candidate
-    raise SceneError(f"{package}: the shipped scenes are missing (expected {package / '_data' / 'scenes'})")
+    """The shipped ``scenes/`` folder."""
+    return shipped_folder("scenes")
 
 
 def scene_names() -> list[str]:

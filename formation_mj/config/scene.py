@@ -30,7 +30,9 @@ import numpy as np
 from formation_mj.config.hull import check_hull
 from formation_mj.control.controller import Gains, PaperLaw
 from formation_mj.control.formation import Formation, Shape
-from formation_mj.control.interface import FollowerSetup, LawSpec, resolve_law
+from formation_mj.control.batch import BatchLaw
+from formation_mj.control.interface import FollowerLaw, FollowerSetup
+from formation_mj.control.laws import LawSpec, build_laws, follower_setups, resolve_law
 from formation_mj.control.leader import LeaderSchedule, Segment
 from formation_mj.control.network import NetworkFaults
 from formation_mj.control.reference import ReferenceOptions
@@ -168,26 +170,22 @@ class Scene:
     # the parsed TOML the scene was built from, overrides applied (what a run folder copies)
     data: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
-    def build_laws(self, spec: LawSpec | None = None) -> dict:
-        """One instance of a law (default the scene's) per follower, by name: ``Law(setup,
-        **parameters)``; the paper's law takes the scene's gains unless ``spec.parameters``
-        names ``gains``."""
+    def law_with_gains(self, spec: LawSpec | None = None) -> LawSpec:
+        """A law (default the scene's) as it runs here: the paper's law takes the scene's gains
+        unless ``spec.parameters`` names ``gains``."""
         spec = spec or self.law
-        laws = {}
-        for name, setup in self.follower_setups().items():
-            parameters = dict(spec.parameters)
-            if spec.factory is PaperLaw:
-                parameters.setdefault("gains", self.gains)
-            laws[name] = spec.factory(setup, **parameters)
-        return laws
+        if spec.factory is PaperLaw and "gains" not in spec.parameters:
+            return dataclasses.replace(spec, parameters={**spec.parameters, "gains": self.gains})
+        return spec
+
+    def build_laws(self, spec: LawSpec | None = None) -> dict[str, FollowerLaw | BatchLaw]:
+        """The law (default the scene's) for every follower, by name (``control.laws.build_laws``)."""
+        return build_laws(self.law_with_gains(spec), self.follower_setups())
 
     def follower_setups(self) -> dict[str, FollowerSetup]:
         """What each follower knows before it starts (``FollowerSetup``), by name, in ``Topology.order``."""
-        models = dict(zip(self.names, self.models))
-        limits = dict(zip(self.names, (tuple(float(x) for x in row) for row in self.input_limits)))
-        return {name: FollowerSetup(name, models[name], self.topology.neighbours(name), self.simulation.control_period,
-                                    limits[name], self.reference, self.formation)  # type: ignore[arg-type]
-                for name in self.topology.order}
+        return follower_setups(self.names, self.models, self.topology, self.simulation.control_period,
+                               self.input_limits, self.reference, self.formation)
 
     @property
     def names(self) -> tuple[str, ...]:

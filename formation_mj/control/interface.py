@@ -11,21 +11,16 @@ position: the relative positions are measured by the follower's sensor, the broa
 are what its neighbours chose to send (``FollowerLaw.broadcast``).
 
 The paper's controller (``formation_mj.control.controller.PaperLaw``) is one such law.
-Laws are named in scenes by ``[controller] law``: a built-in name (``LAWS``), an import
-path ``"package.module:Class"``, or a file ``"path/to/file.py:Class"`` relative to the
-scene file. Naming a law in a scene runs its code, as importing it would.
+Laws are named in scenes by ``[controller] law`` (``formation_mj.control.laws``); the
+batched form of this interface, one call for many followers, is
+``formation_mj.control.batch.BatchLaw``.
 """
 
 from __future__ import annotations
 
 import abc
 import dataclasses
-import hashlib
-import importlib
-import importlib.util
-import sys
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -37,15 +32,7 @@ from formation_mj.control.topology import Link
 from formation_mj.dynamics.vessel import VesselModel
 from formation_mj.errors import ParameterError
 
-__all__ = ["FollowerSetup", "Observation", "FollowerLaw", "LawSpec", "LAWS", "resolve_law", "slot_offsets"]
-
-# Built-in laws by name; each is an ordinary FollowerLaw found by its import path.
-LAWS = {
-    "paper": "formation_mj.control.controller:PaperLaw",
-    "cascade": "formation_mj.baselines.cascade:CascadeTracking",
-    "los": "formation_mj.baselines.guidance:LineOfSightGuidance",
-}
-
+__all__ = ["FollowerSetup", "Observation", "FollowerLaw", "slot_offsets"]
 
 @dataclasses.dataclass(frozen=True)
 class FollowerSetup:
@@ -142,81 +129,6 @@ class FollowerLaw(abc.ABC):
     def parameters(self) -> dict[str, Any]:
         """The parameters this instance runs with (for summaries); JSON-serialisable."""
         return {}
-
-
-@dataclasses.dataclass(frozen=True)
-class LawSpec:
-    """A law chosen for every follower of a scene.
-
-    Attributes:
-        name: as written (``"paper"``, ``"cascade"``, ``"pkg.mod:Class"``, ``"file.py:Class"``).
-        factory: the ``FollowerLaw`` subclass.
-        parameters: keyword arguments for each instance (the paper's law takes its gains
-            from ``[controller]`` instead).
-        origin: where the class was found (module and file), for summaries.
-    """
-
-    name: str
-    factory: type[FollowerLaw]
-    parameters: Mapping[str, Any] = dataclasses.field(default_factory=dict)
-    origin: str = ""
-
-
-def resolve_law(name: str, base: Path | None = None) -> tuple[type[FollowerLaw], str]:
-    """The class a law name denotes and where it came from.
-
-    Args:
-        name: a key of LAWS, ``"package.module:Class"`` or ``"path.py:Class"`` (a path
-            relative to ``base``, the scene file's folder).
-
-    Raises:
-        ParameterError: the name is malformed, cannot be imported, or is not a FollowerLaw.
-    """
-    if not isinstance(name, str) or not name:
-        raise ParameterError(f"must be a law name or 'module:Class', got {name!r}", field="law")
-    target = LAWS.get(name, name)
-    module_name, sep, attribute = target.rpartition(":")
-    if not sep or not module_name or not attribute.isidentifier():
-        raise ParameterError(f"must be one of {', '.join(map(repr, LAWS))} or 'module:Class' or 'file.py:Class', "
-                             f"got {name!r}", field="law")
-    try:
-        if module_name.endswith(".py"):
-            module = _load_file(Path(module_name) if base is None else base / module_name)
-        else:
-            module = importlib.import_module(module_name)
-    except ParameterError:
-        raise
-    except Exception as exc:  # any failure of the user's module: one line, named
-        raise ParameterError(f"cannot import {module_name!r}: {type(exc).__name__}: {exc}", field="law") from None
-    factory = getattr(module, attribute, None)
-    if not (isinstance(factory, type) and issubclass(factory, FollowerLaw)):
-        raise ParameterError(f"{target!r} is not a FollowerLaw subclass", field="law")
-    if getattr(factory, "__abstractmethods__", None):
-        raise ParameterError(f"{target!r} does not implement {', '.join(sorted(factory.__abstractmethods__))}",
-                             field="law")
-    return factory, f"{module.__name__}:{attribute} ({getattr(module, '__file__', None) or 'built in'})"
-
-
-def _load_file(path: Path):
-    """Import a Python file as a module named after its resolved path (so each file is
-    loaded once per process, and two files of one name do not collide)."""
-    path = path.resolve()
-    if not path.is_file():
-        raise ParameterError(f"no such file {str(path)!r}", field="law")
-    name = "formation_mj_law_" + hashlib.sha256(str(path).encode()).hexdigest()[:16]
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    if spec is None or spec.loader is None:
-        raise ParameterError(f"cannot import {str(path)!r}", field="law")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        del sys.modules[name]
-        raise
-    return module
 
 
 def slot_offsets(links: tuple[Link, ...]) -> tuple[np.ndarray, np.ndarray]:

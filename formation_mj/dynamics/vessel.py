@@ -22,6 +22,7 @@ import numpy as np
 from formation_mj.errors import ParameterError
 
 __all__ = [
+    "nominal_motion_rows",
     "Inertia",
     "LinearDamping",
     "PowerDamping",
@@ -254,6 +255,25 @@ def nominal_motion(model: VesselModel, v: np.ndarray, tau: np.ndarray) -> tuple[
     vdot = (accel[0] + float(tau[0]), accel[1], accel[2] + float(tau[1]))
     rows = _jacobian(c, vx, vy, w, slope)
     return vdot, tuple(r[0] * vdot[0] + r[1] * vdot[1] + r[2] * vdot[2] for r in rows)
+
+
+def nominal_motion_rows(m: np.ndarray, d: np.ndarray, alpha: np.ndarray, v: np.ndarray,
+                        tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``nominal_motion`` of many vessels at once: ``(v_dot, v_ddot)``, each (B, 3), from
+    the ``coefficients`` arrays (B, 3), body velocities ``v`` (B, 3) and held inputs ``tau`` (B, 2)."""
+    vx, vy, w = v[:, 0], v[:, 1], v[:, 2]
+    m11, m22, m33 = m[:, 0], m[:, 1], m[:, 2]
+    vdot = _accel(m, d, alpha, v)
+    vdot[:, 0] += tau[:, 0]
+    vdot[:, 2] += tau[:, 1]
+    slope = d * alpha * np.abs(v) ** (alpha - 1.0)
+    k = (m11 - m22) / m33
+    vddot = np.stack([
+        -slope[:, 0] / m11 * vdot[:, 0] + m22 / m11 * w * vdot[:, 1] + m22 / m11 * vy * vdot[:, 2],
+        -m11 / m22 * w * vdot[:, 0] - slope[:, 1] / m22 * vdot[:, 1] - m11 / m22 * vx * vdot[:, 2],
+        k * vy * vdot[:, 0] + k * vx * vdot[:, 1] - slope[:, 2] / m33 * vdot[:, 2],
+    ], axis=1)
+    return vdot, vddot
 
 
 def rotation(theta: float) -> np.ndarray:

@@ -23,7 +23,7 @@ import numpy as np
 
 from formation_mj.dynamics.vessel import VesselModel
 from formation_mj.plants.mjcf import compile_plant
-from formation_mj.plants.spec import PlantSpec
+from formation_mj.config.specs import PlantSpec
 
 __all__ = ["FluidCalibration", "FluidFit", "calibrate"]
 

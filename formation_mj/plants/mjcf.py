@@ -26,13 +26,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from formation_mj.config.catalog import shipped_folder
 from formation_mj.config.scene import Scene
 from formation_mj.errors import PlantError
-from formation_mj.plants.spec import PlantSpec, plant_spec
+from formation_mj.config.specs import PlantSpec, plant_spec
 
 __all__ = ["CompiledScene", "compile_plant", "compile_scene", "WORLD", "vessel_rgba"]
 
-WORLD = Path(__file__).resolve().parents[2] / "models" / "common" / "world.xml"
+WORLD = shipped_folder("models") / "common" / "world.xml"  # in the wheel's formation_mj/_data or the clone
 PALETTE = [  # matplotlib tab10, so the figures and the videos agree
     (0.122, 0.467, 0.706), (1.0, 0.498, 0.055), (0.173, 0.627, 0.173), (0.839, 0.153, 0.157),
     (0.580, 0.404, 0.741), (0.549, 0.337, 0.294), (0.890, 0.467, 0.761), (0.498, 0.498, 0.498),

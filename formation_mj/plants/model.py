@@ -14,7 +14,7 @@ import numpy as np
 
 from formation_mj.dynamics.vessel import body_acceleration, coefficients
 from formation_mj.plants.base import PlantDiverged, whole_steps
-from formation_mj.plants.spec import PlantSpec
+from formation_mj.config.specs import PlantSpec
 
 __all__ = ["ModelPlant", "fleet_rhs"]
 

@@ -17,7 +17,7 @@ callback adds only the disturbances, as forces ``m * delta``, and the surge forc
 nominal paper model: physics it was not designed on.
 
 ``engine``: ``"native"`` runs the callback in C (``formation_mj.native``, the same
-equations as ``fleet_rhs``) and lets ``run_native`` run the whole control loop in C;
+equations as ``fleet_rhs``), on which ``formation_mj.native.loop`` can run the whole control loop in C;
 ``"python"`` is the reference implementation; ``"auto"`` takes native where it builds.
 """
 
@@ -31,7 +31,6 @@ import mujoco
 import numpy as np
 
 from formation_mj.config.scene import ENGINES
-from formation_mj.dynamics.disturbances import DisturbanceField
 from formation_mj.dynamics.vessel import coefficients
 from formation_mj.errors import PlantError
 from formation_mj.plants.base import PlantDiverged, whole_steps
@@ -39,7 +38,7 @@ from formation_mj.plants.callback import native_can_chain, native_forces, passiv
 from formation_mj.plants.fluid import calibrate
 from formation_mj.plants.mjcf import CompiledScene, compile_plant
 from formation_mj.plants.model import fleet_rhs
-from formation_mj.plants.spec import PlantSpec
+from formation_mj.config.specs import PlantSpec
 
 __all__ = ["MujocoPlant", "resolve_engine"]
 
@@ -138,6 +137,25 @@ class MujocoPlant:
         self._native_state = None
 
     @property
+    def entered(self) -> bool:
+        """Whether the plant's callbacks are installed (inside ``with``)."""
+        return self._stack is not None
+
+    @property
+    def held_thrust(self) -> np.ndarray:
+        """(N,) the held surge force of each vessel, N: the array the callback reads (C or Python)."""
+        return self._thrust
+
+    def counters(self) -> tuple[int, tuple[int, int, int]]:
+        """Physics steps taken, and the contact counters (steps in contact, onsets, touching now)."""
+        return self._steps, (int(self._contacts[0]), int(self._contacts[1]), int(self._contacts[2]))
+
+    def set_counters(self, steps: int, contacts: tuple[int, int, int]) -> None:
+        """After the compiled loop advanced the plant (``formation_mj.native.loop``)."""
+        self._steps = int(steps)
+        self._contacts[:] = contacts
+
+    @property
     def time(self) -> float:
         return self._steps * self.step
 
@@ -197,7 +215,7 @@ class MujocoPlant:
                                    self._mj_step)
             self._steps += self._done.value
             if status:
-                raise PlantDiverged(self._problem())
+                raise PlantDiverged(self.problem())
             return
         for _ in range(n):  # checked after every step: stepping on from a bad state can crash MuJoCo
             mujoco.mj_step(self.model, self.data)
@@ -205,11 +223,11 @@ class MujocoPlant:
             touching = int(self.data.ncon > 0)  # fleet.c's count_contacts
             self._contacts += (touching, touching and not self._contacts[2], 0)
             self._contacts[2] = touching
-            problem = self._problem()
+            problem = self.problem()
             if problem:
                 raise PlantDiverged(problem)
 
-    def _problem(self) -> str:
+    def problem(self) -> str:
         """Why the state cannot be trusted after the last step ("" if it can).
 
         A state is bad where MuJoCo warned, or where a coordinate is non-finite or beyond
@@ -223,38 +241,3 @@ class MujocoPlant:
         if not (np.all(np.abs(self.data.qpos) <= mujoco.mjMAXVAL) and np.all(np.abs(self.data.qvel) <= mujoco.mjMAXVAL)):
             return f"non-finite or huge (> 1e10) MuJoCo state at t = {self.time:.3f} s"
         return ""
-
-    def run_native(self, scene, record: dict[str, np.ndarray], k0: int, k1: int, last: int) -> tuple[int, int, float, str]:
-        """The closed loop in C (``fleet.c: fm_run``) for control instants ``k0 .. k1 - 1``,
-        with the controllers, leader and network of ``scene`` (the Scene this plant's spec
-        came from).
-
-        Writes rows of ``record`` (``simulation.run``'s arrays) in place; instant ``last``
-        is recorded but not advanced. Returns ``(status, k, detail, problem)``: fleet.c's
-        status, the instant it stopped at, the status's number (Psi z2 of a singular yaw
-        law) and, for a plant problem, the same message ``advance`` would raise.
-        """
-        from formation_mj import native
-        from formation_mj.native.structs import pack_loop, pack_record
-
-        if self._stack is None or self.engine != "native":
-            raise RuntimeError("run_native needs the native engine, inside the plant's context")
-        if getattr(self, "_loop", None) is None:
-            self._loop = pack_loop(scene, self.compiled, self.fluid, self._thrust)
-            self._loop.struct.physics_steps = self._steps
-            s = self._loop.struct
-            s.contact_steps, s.contact_onsets, s.touching = (int(x) for x in self._contacts)
-            self._mj_step = ctypes.cast(native.mujoco_library().mj_step, ctypes.c_void_p)
-        if getattr(self, "_record_source", None) is not record:
-            self._record, self._record_source = pack_record(record), record
-        k, detail = ctypes.c_int(k0), ctypes.c_double(0.0)
-        with native.timers_off():
-            status = native.load().fm_run(
-                self.model._address, self.data._address, self._loop.pointer, self._record.pointer, k0, k1, last,
-                ctypes.byref(k), ctypes.byref(detail), self._mj_step,
-            )
-        self._steps = self._loop.struct.physics_steps
-        s = self._loop.struct
-        self._contacts[:] = (s.contact_steps, s.contact_onsets, s.touching)
-        problem = self._problem() if status else ""
-        return status, k.value, detail.value, problem

@@ -1,0 +1,125 @@
+"""The compiled closed loop (``fleet.c``'s ``fm_run``): packed from the specs, run on a MuJoCo plant.
+
+``pack_loop`` is the one place that turns a ``ControlSpec`` (the network of controllers)
+and a ``PlantSpec`` with its compiled model into ``fm_loop``; ``CompiledLoop`` runs
+control instants in C on a ``MujocoPlant`` with native forces, keeping the plant's step
+and contact counters in step with the loop's.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from formation_mj.config.specs import ControlSpec, PlantSpec
+from formation_mj.control.controller import Gains
+from formation_mj.native.structs import (GAIN_FIELDS, HEADINGS, LOW_SPEED_CODES, MSG, YAW_LAW_CODES, Keeper, Loop,
+                                         Packed, pack_coeffs, pack_record)
+
+__all__ = ["CompiledLoop", "pack_loop"]
+
+
+def pack_loop(control: ControlSpec, plant: PlantSpec, compiled, fluid: bool, thrust: np.ndarray | None = None) -> Packed:
+    """fm_loop of a network of the paper's law on a compiled MuJoCo model, fresh state.
+
+    ``compiled``: the plant's ``CompiledScene`` (addresses of each vessel's joints and yaw
+    motor); ``thrust``: the plant's held surge force (N,), which the loop writes (zeros if None).
+    """
+    keep = Keeper()
+    c = Loop()
+    names = control.names
+    index = {name: i for i, name in enumerate(names)}
+    n, topo = len(names), control.topology
+    c.n, c.leader = n, index[topo.leader]
+    c.nominal = pack_coeffs(list(control.models), keep)
+    schedule = control.leader.schedule
+    c.nseg = len(schedule.segments)
+    c.seg = keep([[s.duration, s.surge_speed, s.yaw_rate] for s in schedule.segments])
+    c.transition, c.autopilot_gain = schedule.transition, control.leader.autopilot_gain
+    c.start_speed, c.start_yaw_rate = schedule.start_speed, schedule.start_yaw_rate
+    g = control.law.parameters.get("gains", Gains())
+    for name in GAIN_FIELDS:
+        setattr(c, name, float(getattr(g, name)))
+    c.yaw_law = YAW_LAW_CODES[g.yaw_law]
+    r = control.reference
+    c.low_speed = LOW_SPEED_CODES[r.low_speed]
+    c.sigma, c.max_yaw_rate, c.initial_heading = r.speed_scale, r.max_yaw_rate, HEADINGS[r.initial_heading]
+    c.period = control.period
+    links = [topo.neighbours(name) for name in topo.order]
+    c.nf = len(topo.order)
+    c.order = keep([index[name] for name in topo.order], np.int32)
+    c.link_start = keep(np.cumsum([0] + [len(ls) for ls in links]), np.int32)
+    flat = [link for ls in links for link in ls]
+    c.neighbour = keep([index[link.neighbour] for link in flat], np.int32)
+    c.weight = keep([link.weight for link in flat])
+    c.offset = keep([link.offset for link in flat])
+    formation = control.formation
+    c.timevarying, c.leader_frame = int(not formation.constant), int(formation.frame == "leader")
+    # each shape's link offsets s_i - s_j; without shapes (frame = "leader" alone) the links' own
+    shapes = [(shape.start, [np.subtract(shape.slots[link.follower], shape.slots[link.neighbour]) for link in flat])
+              for shape in formation.shapes] or [(0.0, [link.offset for link in flat])]
+    c.nshapes = len(shapes)
+    c.shape_start = keep([start for start, _ in shapes])
+    c.shape_offset = keep([offsets for _, offsets in shapes])
+    c.shape_transition = formation.transition
+    c.qadr, c.dadr = keep(compiled.qpos_index, np.int32), keep(compiled.dof_index, np.int32)
+    c.aadr = keep(compiled.yaw_actuator, np.int32)
+    c.gear = keep(plant.force_per_input)
+    c.thrust = keep.share(np.zeros(n) if thrust is None else thrust)
+    c.surge_limit = keep(plant.force_limits[:, 0])
+    c.substeps, c.step = round(control.period / plant.physics_step), plant.physics_step
+    current = plant.current
+    c.wind = int(fluid and not current.zero)
+    c.wv0[:], c.wamp[:], c.wperiod = current.velocity, current.amplitude, current.period
+    faults = control.network
+    c.faulty = int(not faults.perfect)
+    c.position_noise, c.velocity_noise = faults.position_noise, faults.velocity_noise
+    c.loss_probability, c.delay_steps, c.fault_seed = faults.loss_probability, faults.delay_steps, faults.seed
+    c.held, c.has_held = keep(np.zeros((len(flat), MSG))), keep(np.zeros(len(flat)), np.int32)
+    c.sent = keep(np.zeros((max(1, faults.delay_steps), n, MSG)))
+    c.theta_bar, c.theta_set = keep(np.zeros(c.nf)), keep(np.zeros(c.nf), np.int32)
+    c.last = keep(np.zeros((c.nf, 2)))
+    c.target, c.target_set = keep(np.zeros(c.nf)), keep(np.zeros(c.nf), np.int32)
+    c.previous, c.has_previous = keep(np.zeros((n, MSG))), keep(np.zeros(n), np.int32)
+    return Packed(c, keep)
+
+
+class CompiledLoop:
+    """The paper's network run in C on a ``MujocoPlant`` whose forces are native (inside its context).
+
+    Args:
+        control: the network (its law must be the paper's: ``fm_run`` implements no other).
+        plant: the entered plant.
+        record: the loop's preallocated arrays (``formation_mj.closed_loop``), written in place.
+    """
+
+    def __init__(self, control: ControlSpec, plant, record: dict[str, np.ndarray]):
+        from formation_mj.native import load, mujoco_library
+
+        if plant.engine != "native" or not plant.entered:
+            raise RuntimeError("the compiled loop needs a MuJoCo plant with native forces, inside its context")
+        self.plant = plant
+        self._lib = load()
+        self._loop = pack_loop(control, plant.spec, plant.compiled, plant.fluid, plant.held_thrust)
+        self._record = pack_record(record)
+        self._mj_step = ctypes.cast(mujoco_library().mj_step, ctypes.c_void_p)
+
+    def run(self, k0: int, k1: int, last: int) -> tuple[int, int, float, str]:
+        """Control instants ``k0 .. k1 - 1``; instant ``last`` is recorded but not advanced.
+
+        Returns ``(status, k, detail, problem)``: fleet.c's status (``NativeStatus``), the
+        instant it stopped at, the status's number (Psi z2 of a singular yaw law) and, for
+        a plant problem, the message the plant's ``advance`` would raise.
+        """
+        from formation_mj.native import timers_off
+
+        plant, s = self.plant, self._loop.struct
+        s.physics_steps, (s.contact_steps, s.contact_onsets, s.touching) = plant.counters()
+        k, detail = ctypes.c_int(k0), ctypes.c_double(0.0)
+        with timers_off():
+            status = self._lib.fm_run(plant.model._address, plant.data._address, self._loop.pointer,
+                                      self._record.pointer, k0, k1, last, ctypes.byref(k), ctypes.byref(detail),
+                                      self._mj_step)
+        plant.set_counters(s.physics_steps, (s.contact_steps, s.contact_onsets, s.touching))
+        return status, k.value, detail.value, plant.problem() if status else ""
