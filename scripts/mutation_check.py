@@ -139,7 +139,8 @@ def run(mutant: Mutant, tests: tuple[str, ...]) -> tuple[bool, str, float]:
             path.write_text(text.replace(mutant.old, mutant.new))
         env = {**os.environ, "PYTHONPATH": str(tree), "FORMATION_MJ_CACHE": str(tree / "cache"),
                "FORMATION_MJ_NATIVE": "1"}
-        done = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
+        done = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
+                               "-m", "slow or not slow", *tests],  # every test, the slow ones too
                               cwd=tree, env=env, capture_output=True, text=True, timeout=900)
         lines = [line for line in done.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))]
         evidence = lines[0] if lines else (done.stdout.strip().splitlines() or ["(no output)"])[-1]

@@ -14,7 +14,7 @@ from formation_mj.config.generate import FleetSpec, fleet_scene
 from formation_mj.config.scene import parse_scene
 from formation_mj.control.batch import BatchLaw, call_groups
 from formation_mj.control.network import NetworkController
-from helpers import ROOT
+from helpers import ROOT, paper_scene
 
 spec = importlib.util.spec_from_file_location("custom_controller", ROOT / "scripts" / "examples" / "custom_controller.py")
 example = importlib.util.module_from_spec(spec)
@@ -39,6 +39,21 @@ class Recorder(BatchLaw):
     def step(self, obs):
         self.seen.append(obs)
         return np.column_stack([0.1 * (obs.rows + 1), -0.05 * obs.rows])
+
+
+def test_the_vectorised_broadcast_is_make_broadcast_row_by_row():
+    from formation_mj.control.batch import broadcast_rows, pack_broadcast
+    from formation_mj.dynamics.vessel import coefficients
+
+    scene = paper_scene()
+    models = list(scene.models) * 4  # linear and power-law damping
+    rng = np.random.default_rng(11)
+    heading, v = rng.uniform(-4, 4, len(models)), rng.uniform(-1.5, 1.5, (len(models), 3))
+    v[0] = 0.0  # at rest: the power law's slope at zero
+    tau = rng.uniform(-2, 2, (len(models), 2))
+    rows = broadcast_rows(coefficients(models), heading, v, tau)
+    expected = np.array([pack_broadcast(fm.make_broadcast(m, h, x, t)) for m, h, x, t in zip(models, heading, v, tau)])
+    np.testing.assert_allclose(rows, expected, rtol=1e-13, atol=1e-13)
 
 
 @pytest.mark.parametrize("topology, groups", [("star", 1), ("chain", 7), ("tree", None), ("mesh", None)])

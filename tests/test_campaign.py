@@ -50,6 +50,7 @@ def _csv(out):
     return (out / "results.csv").read_text()
 
 
+@pytest.mark.slow
 def test_same_results_with_one_and_two_workers_and_dask(campaign_file, tmp_path):
     outs = {name: tmp_path / name for name in ("one", "two", "dask")}
     assert main(["campaign", str(campaign_file), "--out", str(outs["one"]), "--quiet"]) == 0
@@ -95,6 +96,7 @@ high = [3.0, 3.0]
     assert len({str(per_point[0][r].assignments["vessels[1].position_m"]) for r in range(6)}) == 6
 
 
+@pytest.mark.slow
 def test_a_run_matches_the_same_scene_run_alone(campaign_file, tmp_path):
     campaign = load_campaign(campaign_file)
     records = run_campaign(campaign, tmp_path / "out", progress=None)
@@ -106,6 +108,7 @@ def test_a_run_matches_the_same_scene_run_alone(campaign_file, tmp_path):
     assert records[4]["summary"] != records[5]["summary"]  # replicates differ by their seed
 
 
+@pytest.mark.slow
 def test_sigkill_then_resume_records_every_run_exactly_once(campaign_file, tmp_path):
     slow = campaign_file.read_text().replace('"simulation.duration_s" = 2.0', '"simulation.duration_s" = 6.0')
     campaign_file.write_text(slow)
@@ -219,6 +222,7 @@ def _one_line_error(capsys) -> str:
     return errors[0]
 
 
+@pytest.mark.slow
 def test_a_folder_of_another_or_an_edited_campaign_is_refused_unless_fresh(campaign_file, tmp_path, capsys):
     """Same run count, other content: refused with one line (the first version resumed it
     and reported the first campaign's numbers); --fresh discards the old records."""
@@ -237,6 +241,7 @@ def test_a_folder_of_another_or_an_edited_campaign_is_refused_unless_fresh(campa
     assert all(r["summary"]["simulated_s"] == 1.5 for r in again.values())
 
 
+@pytest.mark.slow
 def test_a_record_made_by_another_run_or_damaged_is_named_and_run_again(campaign_file, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
@@ -266,6 +271,7 @@ def test_a_record_made_by_another_run_or_damaged_is_named_and_run_again(campaign
         assert now == before
 
 
+@pytest.mark.slow
 def test_a_second_campaign_on_a_folder_in_use_is_refused(campaign_file, tmp_path, capsys):
     import fcntl
 
@@ -328,6 +334,7 @@ high = 1.0
     assert not (tmp_path / "out" / "records").exists()
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_one_line_and_a_recorded_campaign_needs_none(campaign_file, tmp_path, capsys):
     out = tmp_path / "out"
     bad = "tcp://127.0.0.1:9"  # the discard port: nothing listens there
@@ -343,6 +350,7 @@ def _children(pid: int) -> set[int]:
     return {int(x) for x in out.split()}
 
 
+@pytest.mark.slow
 def test_sigterm_to_the_campaign_alone_stops_its_workers_at_once(campaign_file, tmp_path):
     """Runs of ~25 s each: without the stop, orphaned workers would finish them first."""
     slow = campaign_file.read_text().replace('"simulation.duration_s" = 2.0', '"simulation.duration_s" = 600.0')
@@ -367,6 +375,7 @@ def test_sigterm_to_the_campaign_alone_stops_its_workers_at_once(campaign_file, 
     assert list((out / "records").glob("run_*.json")) == []  # and no partial record
 
 
+@pytest.mark.slow
 def test_a_damaged_campaign_json_is_rewritten_and_the_records_still_checked(campaign_file, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["campaign", str(campaign_file), "--out", str(out), "--quiet"]) == 0
@@ -441,6 +450,7 @@ def test_the_base_scene_seed_must_be_an_integer(tmp_path, seed):
         load_campaign(path)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl to make a certificate")
 def test_a_campaign_runs_on_a_tls_scheduler_with_certificates_from_the_environment(campaign_file, tmp_path):
     """--scheduler tls://... with Dask's own TLS configuration (docs/campaigns.md)."""
@@ -469,6 +479,7 @@ def test_a_campaign_runs_on_a_tls_scheduler_with_certificates_from_the_environme
     assert sorted(read_records(out)) == list(range(6))
 
 
+@pytest.mark.slow
 def test_the_local_dask_cluster_listens_on_loopback_over_tls(monkeypatch):
     """--scheduler local: loopback and TLS with a certificate of its own (Security.temporary),
     so another local process, without that certificate, cannot run code on its workers."""

@@ -91,6 +91,7 @@ def test_cli_writes_a_scene_that_loads_and_rejects_bad_options(tmp_path, capsys)
     assert not (tmp_path / "x.toml").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not HAS_COMPILER, reason="a 100-vessel run needs the native engine")
 def test_the_shipped_100_vessel_wedge_forms_in_the_mujoco_plant():
     """scenes/fleet_wedge_100.toml (generate --vessels 100 --duration 100 --seed 1): all 99

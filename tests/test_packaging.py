@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
+import tomllib
 import venv
 import zipfile
 from pathlib import Path
@@ -77,6 +80,7 @@ def test_a_run_folder_holds_the_effective_scene_its_hulls_and_its_provenance(tmp
     np.testing.assert_array_equal(again.poses, np.load(out / "trajectory.npz")["poses"])
 
 
+@pytest.mark.slow
 def test_render_uses_the_folders_copy_not_the_edited_original(tmp_path, capsys):
     scene = tmp_path / "scene.toml"
     scene.write_text(PAPER_SCENE.read_text().replace("../models/", f"{ROOT}/models/"))
@@ -95,6 +99,7 @@ def test_render_uses_the_folders_copy_not_the_edited_original(tmp_path, capsys):
     assert "holds no copy of its scene" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_law_file_travels_with_the_run_folder(tmp_path):
     (tmp_path / "mine.py").write_text("import formation_mj as fm\nclass Zero(fm.FollowerLaw):\n"
                                       "    def step(self, obs):\n        return 0.0, 0.0\n")
@@ -108,39 +113,92 @@ def test_a_law_file_travels_with_the_run_folder(tmp_path):
     assert load_scene(out / "scene.toml").law.name == "laws/mine.py:Zero"
 
 
+# Prints the distributions whose modules ``import formation_mj`` loads (stdlib and the package itself left out).
+IMPORTED = ("import sys; before = set(sys.modules); import formation_mj\n"
+            "from importlib.metadata import packages_distributions\n"
+            "found = packages_distributions()\n"
+            "new = {m.split('.')[0] for m in set(sys.modules) - before} - {'formation_mj'}\n"
+            "print(formation_mj.__file__); print(*sorted({d for m in new for d in found.get(m, [])}))")
+
+
+def _normal(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def _bare_environment() -> dict[str, str]:
+    """The caller's environment without what would point a child at another Python's packages."""
+    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+
+
+def test_the_wheels_layout_finds_the_shipped_data_inside_the_package(tmp_path):
+    """The package laid out as its wheel installs it (pyproject's force-include: the hulls,
+    the world and the scenes in formation_mj/_data), with no clone around it, runs a
+    shipped scene on the mujoco plant (which compiles the world's MJCF) from an empty folder."""
+    site = tmp_path / "site"
+    shutil.copytree(Path(fm.__file__).parent, site / "formation_mj", ignore=shutil.ignore_patterns("__pycache__"))
+    wheel = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["hatch"]["build"]["targets"]["wheel"]
+    for source, target in wheel["force-include"].items():
+        shutil.copytree(ROOT / source, site / target)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    code = ("import formation_mj as fm\n"
+            "r = fm.run('paper_triangle', 'mujoco', overrides=('simulation.duration_s=0.2',))\n"
+            "print(fm.__file__, r.scene.path, sep='\\n')")
+    done = subprocess.run([sys.executable, "-c", code], cwd=empty, capture_output=True, text=True, timeout=300,
+                          env={**_bare_environment(), "PYTHONPATH": str(site)})
+    assert done.returncode == 0, done.stderr
+    package, scene = done.stdout.splitlines()
+    assert package.startswith(str(site)) and scene.startswith(str(site / "formation_mj" / "_data"))  # not the clone
+
+
 @pytest.mark.slow
-def test_the_wheel_carries_the_scenes_and_runs_them_from_an_empty_folder(tmp_path):
-    """pip install of the built wheel (not editable) into a fresh environment; the run
-    finds the shipped scene and its hulls inside the installed package."""
+def test_the_wheel_installs_alone_and_runs_the_paper_scene_from_an_empty_folder(tmp_path):
+    """The README's ``pip install .`` (not editable): the built wheel and its declared
+    dependencies only, from the package index, into a fresh environment that sees no other
+    packages; ``formation-mj run paper_triangle`` on the default plant from an empty folder
+    finds the scene, its hulls and the world inside the installed package, and importing
+    the package loads only what it declares (here, and in the environment running the tests)."""
     wheels = tmp_path / "wheels"
-    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(ROOT)],
+    quiet = ["--disable-pip-version-check", "-q"]
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", *quiet, "-w", str(wheels), str(ROOT)],
                            capture_output=True, text=True, timeout=600)
     assert built.returncode == 0, built.stderr
     wheel = next(wheels.glob("formation_mj-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
-    for needed in ("formation_mj/_data/scenes/paper_triangle.toml", "formation_mj/_data/models/paper_linear_vessel.xml",
-                   "formation_mj/_data/scenes/campaigns/law_comparison.toml", "formation_mj/native/fleet.c",
-                   "formation_mj/py.typed"):
-        assert needed in names, needed
+    for needed in ("_data/scenes/paper_triangle.toml", "_data/models/paper_linear_vessel.xml",
+                   "_data/models/common/world.xml", "_data/scenes/campaigns/law_comparison.toml", "native/fleet.c",
+                   "py.typed"):
+        assert f"formation_mj/{needed}" in names, needed
     env_dir = tmp_path / "env"
-    venv.EnvBuilder(system_site_packages=True, with_pip=True).create(env_dir)
-    python = env_dir / "bin" / "python"
-    installed = subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
-                                str(wheel)], capture_output=True, text=True, timeout=600)
+    venv.EnvBuilder(system_site_packages=False, with_pip=True).create(env_dir)
+    python, environment = env_dir / "bin" / "python", _bare_environment()
+    installed = subprocess.run([str(python), "-m", "pip", "install", *quiet, str(wheel)], capture_output=True,
+                               text=True, timeout=900, env=environment)
     assert installed.returncode == 0, installed.stderr
+    listed = subprocess.run([str(python), "-m", "pip", "list", "--format=json", "--disable-pip-version-check"],
+                            capture_output=True, text=True, timeout=120, env=environment)
+    declared = {_normal(d["name"]) for d in json.loads(listed.stdout)} - {"pip", "setuptools", "formation-mj"}
     empty = tmp_path / "empty"
     empty.mkdir()
-    environment = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
-    where = subprocess.run([str(python), "-c", "import formation_mj; print(formation_mj.__file__)"], cwd=empty,
-                           capture_output=True, text=True, timeout=120, env=environment)
-    assert str(env_dir) in where.stdout, (where.stdout, where.stderr)  # the wheel's copy, not the clone's
-    done = subprocess.run([str(env_dir / "bin" / "formation-mj"), "run", "paper_triangle", "--plant", "model",
-                           "--out", "out", "--quiet", "--set", "simulation.duration_s=0.2"], cwd=empty,
-                          capture_output=True, text=True, timeout=300, env=environment)
+    for interpreter in (str(python), sys.executable):  # the fresh environment, and this one (pytest and all)
+        where = subprocess.run([interpreter, "-c", IMPORTED], cwd=empty, capture_output=True, text=True,
+                               timeout=120, env=environment)
+        assert where.returncode == 0, where.stderr
+        path, imported = where.stdout.splitlines()
+        assert interpreter == sys.executable or path.startswith(str(env_dir))  # the wheel's copy, not the clone's
+        undeclared = {_normal(d) for d in imported.split()} - declared
+        assert not undeclared, (interpreter, undeclared)
+    done = subprocess.run([str(env_dir / "bin" / "formation-mj"), "run", "paper_triangle", "--quiet"], cwd=empty,
+                          capture_output=True, text=True, timeout=600, env=environment)
     assert done.returncode == 0, done.stderr
-    summary = json.loads((empty / "out" / "summary.json").read_text())
-    assert "_data/scenes/paper_triangle.toml" in summary["scene_source"]
-    assert (empty / "out" / "scene.toml").is_file() and summary["provenance"]["versions"]["formation-mj"]
+    out = empty / "runs" / "paper_triangle-mujoco"
+    assert {"summary.json", "scene.toml", "trajectory.npz", "paths.png", "errors.png", "error_norm.png",
+            "inputs.png", "hulls"} <= {p.name for p in out.iterdir()}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["plant"] == "mujoco" and not summary["diverged"] and summary["formation_settle_time_s"] is not None
+    assert summary["scene_source"].startswith(str(env_dir)) and summary["scene_source"].endswith(
+        "formation_mj/_data/scenes/paper_triangle.toml")
+    assert summary["provenance"]["versions"]["formation-mj"] == fm.__version__
 
 
 def test_a_campaign_folder_holds_its_campaign_and_base_scene_and_resumes_from_them(tmp_path):
@@ -160,6 +218,7 @@ def test_a_campaign_folder_holds_its_campaign_and_base_scene_and_resumes_from_th
     assert {p.name: p.stat().st_mtime_ns for p in (out / "records").iterdir()} == before  # every record reused
 
 
+@pytest.mark.slow
 def test_a_law_or_gains_chosen_in_python_are_what_the_folders_scene_copy_says(tmp_path):
     scene = load_scene(PAPER_SCENE, ("simulation.duration_s=0.3",))
     los = simulation.run(scene, "model", controller="los", parameters={"k_s": 0.8})

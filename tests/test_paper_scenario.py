@@ -18,6 +18,7 @@ def paper_run(tmp_path_factory):
     return out, json.loads((out / "summary.json").read_text()), np.load(out / "trajectory.npz")
 
 
+@pytest.mark.slow
 def test_paper_scenario_forms_the_triangle(paper_run):
     _, summary, traj = paper_run
     assert not summary["diverged"]
@@ -30,6 +31,7 @@ def test_paper_scenario_forms_the_triangle(paper_run):
     np.testing.assert_allclose(p[2] - p[0], [1.0, -1.0], atol=0.01)
 
 
+@pytest.mark.slow
 def test_summary_and_trajectory_have_the_documented_fields(paper_run):
     out, summary, traj = paper_run
     for key in ("plant", "duration_s", "wall_time_s", "real_time_factor", "diverged", "formation_settle_time_s"):
@@ -74,6 +76,7 @@ def test_summary_reports_applied_peaks_beside_commanded_ones_under_limits():
     assert v1["peak_applied_abs_tau2"] == v1["peak_abs_tau2"] and v1["saturated_s"] == 0.0  # no limits
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("low_speed, key, values, ratio", [
     ("regularized", "speed_scale_m_s", (0.02, 0.005), 16.0),  # omega_bar scaled by 1 - sigma^2/(vx^2 + sigma^2)
     ("bounded", "max_yaw_rate_rad_s", (1.0, 2.0), 4.0),  # by ~1 - (omega_bar/W)^2; sigma's term fades
@@ -95,6 +98,7 @@ def test_follower_1_reference_heading_is_the_leaders(low_speed, key, values, rat
     assert deviation[values[0]] / deviation[values[1]] == pytest.approx(ratio, rel=0.1)
 
 
+@pytest.mark.slow
 def test_same_scene_same_output_bit_for_bit(tmp_path):
     outs = [tmp_path / "a", tmp_path / "b"]
     for out in outs:
@@ -109,6 +113,7 @@ def test_same_scene_same_output_bit_for_bit(tmp_path):
     assert (outs[0] / "scene.toml").read_bytes() == (outs[1] / "scene.toml").read_bytes()
 
 
+@pytest.mark.slow
 def test_rk4_converges_to_the_adaptive_solution():
     """Fixed-step RK4 against DOP853 at rtol 1e-10 over the first 5 s of the closed loop.
 
@@ -183,6 +188,7 @@ def test_a_write_that_fails_mid_way_is_one_line_exit_4_and_leaves_no_temp_file(t
     assert [p.name for p in out.iterdir()] == []  # no temporary file left behind
 
 
+@pytest.mark.slow
 def test_results_that_cannot_be_written_go_to_the_fallback_folder(tmp_path, capsys):
     out, spare = tmp_path / "out", tmp_path / "spare"
     (out / "summary.json").mkdir(parents=True)  # writing the summary there fails after the run

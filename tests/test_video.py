@@ -64,6 +64,7 @@ def test_video_of_a_run_decodes_with_the_expected_frames(gl_available, short_run
     assert first.std() > 5
 
 
+@pytest.mark.slow
 def test_run_with_video_and_render_from_the_run_folder(gl_available, tmp_path):
     out = tmp_path / "run"
     args = ["--fps", "5", "--width", "320", "--height", "180", "--quiet"]
@@ -107,6 +108,7 @@ def test_the_real_egl_probe_starts(gl_available):
     assert gl._starts("egl")[0]
 
 
+@pytest.mark.slow
 def test_bad_video_options_are_a_clear_error(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", str(PAPER_SCENE), "--plant", "model", "--out", str(out), "--quiet",
@@ -127,6 +129,7 @@ def test_run_with_video_refuses_bad_options_before_simulating(tmp_path, capsys, 
     assert "fps must be positive" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["empty", "truncated", "crc", "bad-summary"])
 def test_render_of_a_damaged_run_folder_is_one_line(tmp_path, capsys, damage):
     out = tmp_path / "run"

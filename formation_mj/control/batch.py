@@ -186,10 +186,9 @@ def pack_broadcast(message: Broadcast, out: np.ndarray | None = None) -> np.ndar
     return out
 
 
-def unpack_broadcast(packed: np.ndarray, copy: bool = True) -> Broadcast:
-    """The inverse of ``pack_broadcast``: a copy of its own, or (``copy=False``) views of
-    ``packed`` for a caller whose array is already private to the receiver."""
-    m = packed.copy() if copy else packed
+def unpack_broadcast(packed: np.ndarray) -> Broadcast:
+    """The inverse of ``pack_broadcast``, with arrays of its own."""
+    m = packed.copy()
     return Broadcast(float(m[HEADING]), m[VELOCITY], m[ACCELERATION], m[JERK],
                      (float(m[8]), float(m[9]), float(m[10]), float(m[11])) if m[HAS_FRAME] > 0 else None)
 
