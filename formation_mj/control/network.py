@@ -101,6 +101,8 @@ class _Group:
     links: np.ndarray  # (B, L) bool, read-only: real slots
     senders: tuple[str, ...]  # the distinct senders the group hears
     sender_slot: np.ndarray  # (B, L) index into ``senders`` (0 on padding)
+    heard: tuple[int, ...]  # rows someone listens to (their broadcasts are computed)
+    padded: bool  # whether a row has fewer links than L
 
 
 def _read_only(message: Broadcast) -> Broadcast:
@@ -182,7 +184,7 @@ class NetworkController:
         rows = np.array([setups.index(m.name) for m in members])
         rows.flags.writeable = False
         return _Group(law, tuple(members), rows, vessels, np.array([m.position for m in members]), neighbours, links,
-                      senders, slot)
+                      senders, slot, tuple(r for r, m in enumerate(members) if m.heard), not links.all())
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray,
              extras: MutableMapping[str, np.ndarray] | None = None) -> np.ndarray:
@@ -254,7 +256,8 @@ class NetworkController:
         if self._perfect:  # each sender's message packed once, then laid out by slot
             packed = np.array([pack_broadcast(now.get(s) or self._message(s, q, v)) for s in g.senders])
             received = packed[g.sender_slot]
-            received[~g.links] = 0.0
+            if g.padded:
+                received[~g.links] = 0.0
             messages = None
         else:  # each link's message degraded on its own
             received = np.zeros(g.neighbours.shape + (MESSAGE_SIZE,))
@@ -275,12 +278,11 @@ class NetworkController:
             values = g.law.extras()
             for name, array in extras.items():
                 array[g.positions] = values[name]
-        heard = [r for r, f in enumerate(g.members) if f.heard]
-        if heard:
+        if g.heard:
             sent = np.asarray(g.law.broadcast(observation, out.copy()), dtype=float)
             if sent.shape != (len(g.rows), MESSAGE_SIZE):
                 raise LawFailed(f"broadcast returned shape {sent.shape}, expected ({len(g.rows)}, {MESSAGE_SIZE})")
-            for r in heard:
+            for r in g.heard:
                 f = g.members[r]
                 message = unpack_broadcast(sent[r])
                 if self.leader_frame:  # relay the formation frame as received

@@ -181,11 +181,11 @@ def coefficients(models: list[VesselModel] | VesselModel) -> tuple[np.ndarray, n
 def _accel(m: np.ndarray, d: np.ndarray, alpha: np.ndarray, v: np.ndarray) -> np.ndarray:
     vx, vy, w = v[..., 0], v[..., 1], v[..., 2]
     m11, m22, m33 = m[..., 0], m[..., 1], m[..., 2]
-    damp = d * np.abs(v) ** alpha * np.sign(v)
-    out = np.empty(np.broadcast_shapes(v.shape, m.shape))
-    out[..., 0] = m22 / m11 * vy * w - damp[..., 0] / m11
-    out[..., 1] = -m11 / m22 * vx * w - damp[..., 1] / m22
-    out[..., 2] = (m11 - m22) / m33 * vx * vy - damp[..., 2] / m33
+    damp = d * np.copysign(np.abs(v) ** alpha, v) / m  # d |v|^alpha sign(v), per unit inertia
+    out = np.empty(damp.shape)
+    out[..., 0] = m22 / m11 * vy * w - damp[..., 0]
+    out[..., 1] = -m11 / m22 * vx * w - damp[..., 1]
+    out[..., 2] = (m11 - m22) / m33 * vx * vy - damp[..., 2]
     return out
 
 
