@@ -194,3 +194,14 @@ def test_a_scalar_law_that_edits_its_observation_changes_no_other_vessel(tmp_pat
     result = fm.run(scene, "model", controller=EditsAMessage)  # the messages are shared: read-only
     assert result.diverged and "EditsAMessage failed for v1: ValueError" in result.reason
     assert "read-only" in result.reason
+
+
+class Exits(fm.FollowerLaw):
+    def step(self, obs):
+        raise SystemExit(0)
+
+
+def test_a_law_that_calls_sys_exit_ends_the_run_as_diverged():
+    result = fm.run(paper_scene(lambda d: d["simulation"].update(duration_s=0.5)), "model", controller=Exits)
+    assert result.diverged and result.reason == "t = 0.000 s: Exits failed for vessel1: SystemExit: 0"
+    assert len(result.trajectory.time) == 1

@@ -1,7 +1,7 @@
 """What each part of a run needs to know, read from a scene once.
 
-``Scene.specs()`` (``formation_mj.config.scene``) turns a validated scene into three typed,
-frozen specs, and every later layer reads only its own:
+``run_spec(scene)`` turns a validated scene into three typed, frozen specs, and every later
+layer reads only its own:
 
 - ``PlantSpec``: the hulls, the start, the step, the water (the plants, the MJCF
   compiler, the fluid calibration);

@@ -241,9 +241,7 @@ class NetworkController:
             raise LawFailed(f"step returned shape {out.shape} for {f.name}, expected (2,)")
         tau[f.vessel] = out
         if extras:
-            values = f.law.extras()
-            for name, array in extras.items():
-                array[f.position] = values[name]
+            _record_extras(f.law, extras, f.position)
         if f.heard:  # a broadcast nobody listens to is not computed
             message = f.law.broadcast(observation, out.copy())
             if self.leader_frame:  # relay the formation frame as received
@@ -275,9 +273,7 @@ class NetworkController:
             raise LawFailed(f"step returned shape {out.shape}, expected ({len(g.rows)}, 2)")
         tau[g.vessels] = out
         if extras:
-            values = g.law.extras()
-            for name, array in extras.items():
-                array[g.positions] = values[name]
+            _record_extras(g.law, extras, g.positions)
         if g.heard:
             sent = np.asarray(g.law.broadcast(observation, out.copy()), dtype=float)
             if sent.shape != (len(g.rows), MESSAGE_SIZE):
@@ -325,3 +321,10 @@ class NetworkController:
     def sent(self) -> dict[str, Broadcast]:
         """What each vessel broadcast at the last instant (those someone listens to, and the leader)."""
         return dict(self._previous)
+
+
+def _record_extras(law: FollowerLaw | BatchLaw, extras: MutableMapping[str, np.ndarray], rows) -> None:
+    """The law's diagnostics of the instant into the rows (positions in ``Topology.order``) of ``extras``."""
+    values = law.extras()
+    for name, array in extras.items():
+        array[rows] = values[name]

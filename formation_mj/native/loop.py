@@ -14,6 +14,7 @@ import numpy as np
 
 from formation_mj.config.specs import ControlSpec, PlantSpec
 from formation_mj.control.controller import Gains
+from formation_mj.native import load, mujoco_library, timers_off
 from formation_mj.native.structs import (GAIN_FIELDS, HEADINGS, LOW_SPEED_CODES, MSG, YAW_LAW_CODES, Keeper, Loop,
                                          Packed, pack_coeffs, pack_record)
 
@@ -95,8 +96,6 @@ class CompiledLoop:
     """
 
     def __init__(self, control: ControlSpec, plant, record: dict[str, np.ndarray]):
-        from formation_mj.native import load, mujoco_library
-
         if plant.engine != "native" or not plant.entered:
             raise RuntimeError("the compiled loop needs a MuJoCo plant with native forces, inside its context")
         self.plant = plant
@@ -112,8 +111,6 @@ class CompiledLoop:
         instant it stopped at, the status's number (Psi z2 of a singular yaw law) and, for
         a plant problem, the message the plant's ``advance`` would raise.
         """
-        from formation_mj.native import timers_off
-
         plant, s = self.plant, self._loop.struct
         s.physics_steps, (s.contact_steps, s.contact_onsets, s.touching) = plant.counters()
         k, detail = ctypes.c_int(k0), ctypes.c_double(0.0)
