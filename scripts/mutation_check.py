@@ -3,7 +3,7 @@
     python scripts/mutation_check.py [--list] [--only NAME] [--tests PATH ...]
 
 Each mutant is one textual edit of ``formation_mj/native/fleet.c`` or of its Python side
-(``native/structs.py``): swapped gains, dropped terms, flipped signs, an off-by-one in the
+(``native/loop.py``, which packs the C loop): swapped gains, dropped terms, flipped signs, an off-by-one in the
 substeps or in which instant's message a follower hears, a mirror field filled from the
 wrong option. For each, the repository's ``formation_mj``, ``tests``, ``scenes`` and
 ``models`` are copied to a temporary folder, the edit is applied there (the working tree
@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TESTS = ("tests/test_native.py", "tests/test_native_header.py", "tests/test_native_properties.py",
          "tests/test_formations.py")
 C = "formation_mj/native/fleet.c"
-MIRROR = "formation_mj/native/structs.py"
+MIRROR = "formation_mj/native/loop.py"  # the C loop's struct packed from the specs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,8 +110,8 @@ MUTANTS = (
            "c.sigma, c.max_yaw_rate, c.initial_heading = r.max_yaw_rate, r.speed_scale, HEADINGS[r.initial_heading]"),
     Mutant("mirror-ignores-the-law", MIRROR, "c.yaw_law = YAW_LAW_CODES[g.yaw_law]",
            "c.yaw_law = YAW_LAW_CODES['backstepping']"),
-    Mutant("mirror-gear-m22-for-m33", MIRROR, "c.gear = keep([[m.inertia.m11, m.inertia.m33] for m in scene.models])",
-           "c.gear = keep([[m.inertia.m11, m.inertia.m22] for m in scene.models])"),
+    Mutant("mirror-gear-m22-for-m33", MIRROR, "c.gear = keep(plant.force_per_input)",
+           "c.gear = keep([[m.inertia.m11, m.inertia.m22] for m in control.models])"),
 )
 
 
