@@ -144,6 +144,7 @@ class RunResult:
     contacts: tuple[int, float] | None = None  # hull contacts begun, and time in contact s ([mujoco] collisions)
     law_origin: str = ""  # where the law's class was found (module:Class and its file)
     thrusters: Mapping[str, Any] | None = None  # crafts: per vessel, saturation and commanded vs applied force
+    environment: Mapping[str, Any] | None = None  # the sea and wind as run (EnvironmentField.summary)
 
 
 ControllerChoice = Union[str, LawSpec, type, None]
@@ -248,9 +249,14 @@ def run(
         law_parameters = _law_parameters(loop.network)
         report = getattr(loop.plant, "thruster_report", None)
         thrusters = report() if report is not None else None
-    return RunResult(scene, plant, trajectory(specs, scene, outcome.record), outcome.wall_time, outcome.diverged,
+        environment = getattr(loop.plant, "environment", None)
+    recorded = trajectory(specs, scene, outcome.record)
+    if environment is not None:  # its loads are pure functions of time and state: evaluated again at the samples
+        extras = environment.record(recorded.time, recorded.poses, recorded.velocities)
+        recorded = dataclasses.replace(recorded, extras={**recorded.extras, **extras})
+    return RunResult(scene, plant, recorded, outcome.wall_time, outcome.diverged,
                      outcome.reason, engine_used, note, outcome.setup_time, spec.name, law_parameters, outcome.loop,
-                     contacts, spec.origin, thrusters)
+                     contacts, spec.origin, thrusters, None if environment is None else environment.summary())
 
 
 def _gains_in_scene(scene: Scene, spec: LawSpec) -> tuple[Scene, LawSpec]:

@@ -8,7 +8,7 @@ import formation_mj
 PACKAGE = Path(formation_mj.__file__).parent
 LAYERS = [  # lowest first; a module may import its own layer and those below
     {"errors"},
-    {"dynamics"},
+    {"dynamics", "environment"},  # the vessels and the sea they sail in: pure functions
     {"control"},
     {"baselines"},
     {"config"},

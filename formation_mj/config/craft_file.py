@@ -19,6 +19,8 @@ from formation_mj.dynamics.craft import Craft
 from formation_mj.dynamics.maneuvering import (CrossFlowDrag, LinearDerivatives, ManeuveringModel, MassMatrix,
                                                ModulusDerivatives, hoerner_cd)
 from formation_mj.dynamics.thrusters import Propeller, ThrusterSet
+from formation_mj.environment.exposure import HullExposure
+from formation_mj.environment.wind import BLENDERMANN_TYPES, HullWindModel
 from formation_mj.errors import ParameterError, SceneError
 
 __all__ = ["load_craft", "craft_names", "craft_path"]
@@ -146,6 +148,41 @@ def _thrusters(top: TomlTable) -> ThrusterSet:
         raise top.error(exc.problem, "thrusters") from None
 
 
+# HullWindModel field -> its key in a craft's [environment] table (the areas and coefficients)
+_WIND_KEYS = {"frontal_area": "frontal_area_m2", "lateral_area": "lateral_area_m2",
+              "lateral_centroid": "lateral_centroid_m", "cd_transverse": "cd_transverse",
+              "cd_longitudinal_head": "cd_longitudinal_head", "cd_longitudinal_stern": "cd_longitudinal_stern",
+              "cross_force": "cross_force"}
+_COEFFICIENTS = ("cd_transverse", "cd_longitudinal_head", "cd_longitudinal_stern", "cross_force")
+
+
+def _exposure(top: TomlTable, length: float, beam: float) -> HullExposure | None:
+    """The ``[environment]`` table: draft and waterline for the waves, areas and Blendermann's
+    coefficients (a ``ship_type`` of his table, or each coefficient) for the wind."""
+    if "environment" not in top.data:
+        return None
+    table = top.table("environment")
+    values: dict = {}
+    ship_type = table.get("ship_type", "str", "")
+    if ship_type:
+        if ship_type not in BLENDERMANN_TYPES:
+            raise table.error(f"unknown ship type {ship_type!r} (one of {', '.join(BLENDERMANN_TYPES)})", "ship_type")
+        values.update(zip(_COEFFICIENTS, BLENDERMANN_TYPES[ship_type]))
+    for field, key in _WIND_KEYS.items():
+        required = field in ("frontal_area", "lateral_area") or (field in _COEFFICIENTS and not ship_type)
+        if key in table.data or required:
+            values[field] = table.get(key, "float")
+    draft = table.get("draft_m", "float")
+    waterline_beam = table.get("waterline_beam_m", "float", beam)
+    source = table.get("source", "str", "")
+    table.finish()
+    try:
+        return HullExposure(draft, waterline_beam, HullWindModel(length=length, **values), source)
+    except ParameterError as exc:
+        key = {"draft": "draft_m", "waterline_beam": "waterline_beam_m", **_WIND_KEYS}.get(exc.field or "", exc.field)
+        raise table.error(exc.problem, key) from None
+
+
 def _craft(top: TomlTable, folder: Path) -> Craft:
     name = top.get("name", "str")
     source = top.get("source", "str")
@@ -167,4 +204,5 @@ def _craft(top: TomlTable, folder: Path) -> Craft:
         damping_table.used.add("cross_flow")
         terms.append(cross)
     damping_table.finish()
-    return Craft(name, ManeuveringModel(inertia, tuple(terms)), _thrusters(top), length, beam, mjcf, source)
+    return Craft(name, ManeuveringModel(inertia, tuple(terms)), _thrusters(top), length, beam, mjcf, source,
+                 _exposure(top, length, beam))

@@ -29,6 +29,7 @@ import numpy as np
 
 from formation_mj.config.craft_file import load_craft
 from formation_mj.config.hull import check_craft_hull, check_hull
+from formation_mj.config.environment_tables import read_sea, read_wind
 from formation_mj.config.toml_table import TomlTable
 from formation_mj.control.controller import Gains, PaperLaw
 from formation_mj.control.formation import Formation, Shape
@@ -41,6 +42,8 @@ from formation_mj.control.reference import ReferenceOptions
 from formation_mj.control.topology import Link, Topology, TopologyError
 from formation_mj.dynamics.craft import Craft
 from formation_mj.dynamics.current import Current
+from formation_mj.environment.waves import Sea
+from formation_mj.environment.wind import Wind
 from formation_mj.dynamics.disturbances import DisturbanceSpec
 from formation_mj.dynamics.vessel import Inertia, LinearDamping, ParameterError, PowerDamping, VesselModel
 from formation_mj.errors import SceneError
@@ -171,6 +174,8 @@ class Scene:
     mujoco: MujocoSettings
     network: NetworkFaults = NetworkFaults()  # sensor noise and radio faults
     current: Current = Current()  # ocean current field
+    sea: Sea | None = None  # [sea]: the irregular sea (crafts only)
+    wind: Wind | None = None  # [wind]: mean wind and gusts (crafts only)
     overrides: tuple[str, ...] = ()  # the --set KEY=VALUE assignments applied on top of the file
     law: LawSpec = LawSpec("paper", PaperLaw)  # [controller] law and its parameters
     formation: Formation = Formation()  # [formation]: frame and scheduled shapes
@@ -643,13 +648,19 @@ def parse_scene(data: dict, file: str, *, force: bool = False) -> Scene:
     c = top.table("current", required=False)
     current = _build(c, Current, _read(c, KEYS[Current]))
     c.finish()
+    sea = read_sea(top)
+    wind = read_wind(top, sea)
+    if (sea is not None or wind is not None) and not all(v.type.craft is not None for v in vessels):
+        plain = next(v.type.name for v in vessels if v.type.craft is None)
+        raise top.error(f"waves and wind act on crafts only (their draft, added mass and areas above water): "
+                        f"vessel type {plain!r} is one of the paper's hulls", "sea" if sea is not None else "wind")
     top.finish()
     # Leader first, as Topology.vessels orders them.
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))
     scene = Scene(
         path=file, **head, simulation=simulation, gains=gains, reference=reference, vessels=vessels,
         topology=topology, leader=leader, disturbances=disturbances, mujoco=mujoco_settings, network=network,
-        current=current, law=law, formation=formation, data=copy.deepcopy(data),
+        current=current, sea=sea, wind=wind, law=law, formation=formation, data=copy.deepcopy(data),
     )
     _check_law(scene, controller_table)
     if scene.record_bytes > MAX_TRAJECTORY_BYTES and not force:

@@ -31,6 +31,8 @@ from formation_mj.control.reference import ReferenceOptions
 from formation_mj.control.topology import Topology
 from formation_mj.dynamics.craft import Craft
 from formation_mj.dynamics.current import Current
+from formation_mj.environment.waves import Sea
+from formation_mj.environment.wind import Wind
 from formation_mj.dynamics.disturbances import DisturbanceField, DisturbanceSpec
 from formation_mj.dynamics.vessel import VesselModel
 
@@ -76,6 +78,7 @@ class PlantSpec:
             latter's tolerances.
         disturbances, seed: the disturbance specs and the seed of their random terms.
         current: the ocean current.
+        sea, wind: the irregular sea and the wind (crafts only), or None.
         collisions: hull-hull contacts in the MuJoCo plants.
         fluid_density: mujoco-fluid's water density, kg/m^3.
         calibration_speeds: mujoco-fluid's fit range (abs(vx) m/s, abs(vy) m/s, abs(omega) rad/s).
@@ -95,6 +98,8 @@ class PlantSpec:
     collisions: bool
     fluid_density: float
     calibration_speeds: tuple[float, float, float]
+    sea: Sea | None = None
+    wind: Wind | None = None
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -219,7 +224,7 @@ def plant_spec(scene: Scene) -> PlantSpec:
         source=scene.path, hulls=hulls, initial_poses=q0, initial_velocities=v0, physics_step=sim.physics_step,
         integrator=sim.integrator, rtol=sim.rtol, atol=sim.atol, disturbances=scene.disturbances, seed=sim.seed,
         current=scene.current, collisions=mj.collisions, fluid_density=mj.fluid_density,
-        calibration_speeds=mj.calibration_speeds,
+        calibration_speeds=mj.calibration_speeds, sea=scene.sea, wind=scene.wind,
     )
 
 

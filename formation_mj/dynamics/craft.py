@@ -15,6 +15,7 @@ import numpy as np
 from formation_mj.dynamics.maneuvering import ManeuveringModel, nominal_paper_model
 from formation_mj.dynamics.thrusters import ThrusterSet
 from formation_mj.dynamics.vessel import VesselModel
+from formation_mj.environment.exposure import HullExposure
 from formation_mj.errors import ParameterError
 
 __all__ = ["Craft", "body_derivative"]
@@ -32,6 +33,7 @@ class Craft:
             measures of maneuvering trials).
         mjcf: the shape (a hull file: ``config.hull``'s contract without the motors).
         source: the citation of its parameters.
+        exposure: its draft and shape above water, for waves and wind (None: not given).
     """
 
     name: str
@@ -41,6 +43,7 @@ class Craft:
     beam: float
     mjcf: Path
     source: str
+    exposure: HullExposure | None = None
 
     def __post_init__(self) -> None:
         for name in ("length", "beam"):
@@ -65,7 +68,8 @@ class Craft:
 
 
 def body_derivative(craft: Craft, nu: np.ndarray, n: np.ndarray, n_command: np.ndarray, current_body: np.ndarray,
-                    current_rate: np.ndarray, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                    current_rate: np.ndarray, delta: np.ndarray,
+                    external: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(nu_dot, n_dot)`` of G crafts of one type.
 
     Args:
@@ -74,6 +78,7 @@ def body_derivative(craft: Craft, nu: np.ndarray, n: np.ndarray, n_command: np.n
         current_body: the current's velocity in each body frame (u_c, v_c), m/s, (G, 2).
         current_rate: ``R^T dV_c/dt`` along each path, body frame, m/s^2, (G, 2).
         delta: disturbance accelerations (body frame), m/s^2 and rad/s^2, (G, 3).
+        external: environmental body force and moment (waves, wind), N and N m, (G, 3), or None.
 
     Returns:
         ``nu_dot`` (G, 3) and ``n_dot`` (G, p).
@@ -81,7 +86,10 @@ def body_derivative(craft: Craft, nu: np.ndarray, n: np.ndarray, n_command: np.n
     r = nu[:, 2]
     nu_r = nu.copy()
     nu_r[:, :2] -= current_body
-    nu_dot = craft.model.acceleration(nu_r, craft.thrusters.body_force(n)) + delta
+    force = craft.thrusters.body_force(n)
+    if external is not None:
+        force = force + external
+    nu_dot = craft.model.acceleration(nu_r, force) + delta
     nu_dot[:, 0] += r * current_body[:, 1] + current_rate[:, 0]  # d(nu_c)/dt = -S(r) nu_c + R^T dV_c/dt
     nu_dot[:, 1] += -r * current_body[:, 0] + current_rate[:, 1]
     return nu_dot, (n_command - n) / craft.thrusters.time_constants

@@ -92,15 +92,92 @@ static void current_at(const fm_forces* f, const double p[2], const double pdot[
   }
 }
 
+// ---------------------------------------------------------------------------------------
+// environment/: the sea's and the wind's body-frame force on craft i
+
+// sin(s) / s and its derivative (wave_loads._sinc, _sinc_derivative), one sine and cosine for both
+static void sinc_pair(double s, double* value, double* slope) {
+  if (fabs(s) < 1e-4) {
+    *value = s == 0.0 ? 1.0 : sin(s) / s;
+    *slope = -s / 3.0;
+    return;
+  }
+  double sn = sin(s), cs = cos(s);
+  *value = sn / s;
+  *slope = (s * cs - sn) / (s * s);
+}
+
+// wave_loads.WaveLoads.first_order + drift for vessel i at pose (x, y, heading), added to out
+static void wave_force(const fm_forces* f, int i, double t, double x, double y, double heading, double out[3]) {
+  const double* h = f->whull + 7 * i;
+  double L = h[0], B = h[1], mx = h[2], my = h[3], dxl = h[4], dyl = h[5], half_l2 = h[6];
+  double ch = cos(heading), sh = sin(heading), X = 0, Y = 0, N = 0;
+  double ahead[2][2] = {{0, 0}, {0, 0}}, astern[2][2] = {{0, 0}, {0, 0}};  // [axis][re, im]
+  double root[2] = {sqrt(B), sqrt(L)};
+  for (int k = 0; k < f->nwave; k++) {
+    const double* w = f->wave + 6 * k;
+    const double* c = f->wcomp + 2 * ((long)i * f->nwave + k);
+    double theta = w[1] * t + w[5] - (x * w[2] + y * w[3]);
+    double cb = f->wbeta[2 * k], sb = f->wbeta[2 * k + 1];
+    double cchi = cb * ch + sb * sh, schi = sb * ch - cb * sh;  // chi = beta - heading
+    double halfk = 0.5 * w[4] * cchi * L, speed = w[1] * w[0] * c[0];
+    double ct = cos(theta), st = sin(theta), sv, sd;
+    sinc_pair(halfk, &sv, &sd);
+    double i0 = L * sv, j1 = half_l2 * sd;
+    X += cchi * i0 * speed * (dxl * ct - mx * w[1] * st);
+    double sway_unit = schi * speed;
+    Y += sway_unit * i0 * (dyl * ct - my * w[1] * st);
+    N += sway_unit * j1 * (-my * w[1] * ct - dyl * st);
+    double proj[2] = {cchi, schi};
+    for (int a = 0; a < 2; a++) {
+      double weight = c[1] * fabs(proj[a]) * root[a];
+      double (*sum)[2] = proj[a] > 0 ? ahead : astern;
+      if (proj[a] != 0.0) sum[a][0] += weight * ct, sum[a][1] += weight * st;
+    }
+  }
+  out[0] += X + (ahead[0][0] * ahead[0][0] + ahead[0][1] * ahead[0][1]) -
+            (astern[0][0] * astern[0][0] + astern[0][1] * astern[0][1]);
+  out[1] += Y + (ahead[1][0] * ahead[1][0] + ahead[1][1] * ahead[1][1]) -
+            (astern[1][0] * astern[1][0] + astern[1][1] * astern[1][1]);
+  out[2] += N;
+}
+
+// wind.WindGusts.speed and wind.blendermann_loads for vessel i, added to out
+static void wind_force(const fm_forces* f, int i, double t, double x, double y, double heading, const double v[3],
+                       double out[3]) {
+  double speed = f->air_speed;
+  if (f->ngust) {
+    double delay = (x * f->air_dir[0] + y * f->air_dir[1]) / f->air_speed;
+    for (int k = 0; k < f->ngust; k++) {
+      const double* g = f->gust + 3 * k;
+      speed += g[0] * cos((t - delay) * g[1] + g[2]);
+    }
+  }
+  double cd = f->air_dir[0] * cos(heading) + f->air_dir[1] * sin(heading);  // the wind in the body frame
+  double sd = f->air_dir[1] * cos(heading) - f->air_dir[0] * sin(heading);
+  double u = v[0] - speed * cd, w = v[1] - speed * sd, gamma = atan2(w, u), q = 0.5 * 1.224 * (u * u + w * w);
+  const double* a = f->airhull + 8 * i;  // A_F, A_L, L, s_L, CD_t, CD_l head, CD_l stern, delta
+  double cdl = fabs(gamma) <= 0.5 * M_PI ? a[5] : a[6], s2 = sin(2.0 * gamma);
+  double den = 1.0 - 0.5 * a[7] * (1.0 - cdl * a[0] / (a[4] * a[1])) * s2 * s2;
+  double cx = -cdl * cos(gamma) / den, cy = a[4] * sin(gamma) / den;
+  double cn = (a[3] / a[2] - 0.18 * (fabs(gamma) - 0.5 * M_PI)) * cy;
+  out[0] += q * cx * a[0];
+  out[1] -= q * cy * a[1];
+  out[2] -= q * cn * a[1] * a[2];
+}
+
 // dynamics.maneuvering.ManeuveringModel.acceleration of craft i at relative velocity nu, its
 // thrusters' force from the shaft speeds in d->act (dynamics.thrusters.ThrusterSet.body_force)
-static void craft_acceleration(const fm_forces* f, const mjData* d, int i, const double nu[3], double out[3]) {
+// plus the environment's force ext
+static void craft_acceleration(const fm_forces* f, const mjData* d, int i, const double nu[3], const double ext[3],
+                               double out[3]) {
   const double *M = f->cmass + 4 * i, *L = f->clinear + 5 * i, *Q = f->cmodulus + 10 * i, *X = f->ccross + 3 * i;
   double tau[3] = {0.0, 0.0, 0.0};
   for (int j = f->tfirst[i]; j < f->tfirst[i + 1]; j++) {
     double n = d->act[f->tact[j]], T = (n >= 0.0 ? f->tcoef[2 * j] : f->tcoef[2 * j + 1]) * n * fabs(n);
     for (int k = 0; k < 3; k++) tau[k] += T * f->tconfig[3 * j + k];
   }
+  for (int k = 0; k < 3; k++) tau[k] += ext[k];
   double u = nu[0], v = nu[1], r = nu[2], au = fabs(u), av = fabs(v), ar = fabs(r);
   double X0 = M[1] * v * r + M[2] * r * r, Y0 = -M[0] * u * r, N0 = (M[0] - M[1]) * u * v - M[2] * u * r;
   double Xd = L[0] * u + (Q[0] * au * u + Q[1] * u * u * u);
@@ -124,9 +201,10 @@ static void craft_acceleration(const fm_forces* f, const mjData* d, int i, const
   out[2] = (M[1] * Fn - M[2] * Fy) / det;
 }
 
-// body_acceleration of vessel i: the paper's model, or a craft's
-static void model_acceleration(const fm_forces* f, const mjData* d, int i, const double v[3], double out[3]) {
-  if (f->craft) craft_acceleration(f, d, i, v, out);
+// body_acceleration of vessel i: the paper's model, or a craft's with the environment's force ext
+static void model_acceleration(const fm_forces* f, const mjData* d, int i, const double v[3], const double ext[3],
+                               double out[3]) {
+  if (f->craft) craft_acceleration(f, d, i, v, ext, out);
   else body_acceleration(&f->plant, i, v, out);
 }
 
@@ -146,16 +224,18 @@ static void add_forces(const fm_forces* f, const mjData* d, double* qfrc) {
       acc[1] = s * dl[0] + c * dl[1];
       acc[2] = dl[2];
     } else {
-      double v[3] = {c * qd0 + s * qd1, -s * qd0 + c * qd1, w}, vdot[3];
+      double v[3] = {c * qd0 + s * qd1, -s * qd0 + c * qd1, w}, vdot[3], ext[3] = {0.0, 0.0, 0.0};
+      if (f->nwave) wave_force(f, i, d->time, d->qpos[qa[0]], d->qpos[qa[1]], th, ext);
+      if (f->air) wind_force(f, i, d->time, d->qpos[qa[0]], d->qpos[qa[1]], th, v, ext);
       if (!f->current) {
-        model_acceleration(f, d, i, v, vdot);
+        model_acceleration(f, d, i, v, ext, vdot);
         for (int k = 0; k < 3; k++) vdot[k] += dl[k];
       } else {
         double p[2] = {d->qpos[qa[0]], d->qpos[qa[1]]}, pd[2] = {qd0, qd1}, vc[2], rate[2];
         current_at(f, p, pd, d->time, vc, rate);
         double ucx = c * vc[0] + s * vc[1], ucy = -s * vc[0] + c * vc[1];
         double rel[3] = {v[0] - ucx, v[1] - ucy, v[2] - 0.0};
-        model_acceleration(f, d, i, rel, vdot);
+        model_acceleration(f, d, i, rel, ext, vdot);
         for (int k = 0; k < 3; k++) vdot[k] += dl[k];
         vdot[0] += w * ucy + c * rate[0] + s * rate[1];
         vdot[1] += -w * ucx - s * rate[0] + c * rate[1];

@@ -109,12 +109,13 @@ def pack_coeffs(models: list[VesselModel], keep: Keeper) -> ctypes.Structure:  #
 
 
 def pack_forces(qadr, dadr, mass, plant_models, field: DisturbanceField, current: Current, fluid: bool,
-                thrust_dir: np.ndarray, thrust: np.ndarray, crafts=None, act_index=None) -> Packed:
+                thrust_dir: np.ndarray, thrust: np.ndarray, crafts=None, act_index=None, environment=None) -> Packed:
     """fm_forces of one MuJoCo plant: addresses (N, 3), body inertia (N, 3), the simulated
     models, the disturbance field, the current, and the surge motors' geometry (N, 3) and
     held force (N,), the latter shared: C reads the plant's own array. With ``crafts`` (a
     ``Craft`` per vessel) and ``act_index`` (each thruster's ``data.act`` address, in order)
-    the crafts' model and thrusters replace the paper's model."""
+    the crafts' model and thrusters replace the paper's model; ``environment`` (an
+    ``environment.EnvironmentField`` on those crafts) adds the sea's and wind's loads."""
     keep = Keeper()
     f = Forces()
     f.n = len(plant_models)
@@ -134,7 +135,41 @@ def pack_forces(qadr, dadr, mass, plant_models, field: DisturbanceField, current
     f.cperiod = current.period
     f.thrust_dir, f.thrust = keep(thrust_dir), keep.share(thrust)
     _pack_crafts(f, keep, crafts, act_index)
+    _pack_environment(f, keep, environment)
     return Packed(f, keep)
+
+
+def _pack_environment(f, keep: Keeper, environment) -> None:
+    """The sea's components and each hull's wave and wind parameters, or none."""
+    n = f.n
+    waves = None if environment is None else environment.waves
+    if waves is None:
+        f.nwave = 0
+        f.wave = f.wbeta = f.whull = f.wcomp = keep(np.zeros(1))
+    else:
+        c = waves.components
+        f.nwave = len(c.amplitude)
+        f.wave = keep(np.stack([c.amplitude, c.frequency, c.wavenumber * np.cos(c.direction),
+                                c.wavenumber * np.sin(c.direction), c.wavenumber, c.phase], axis=1))
+        f.wbeta = keep(np.stack([np.cos(c.direction), np.sin(c.direction)], axis=1))
+        length = waves.length[:, 0]
+        f.whull = keep(np.stack([length, waves.beam[:, 0], waves.surge_mass[:, 0] / length,
+                                 waves.sway_mass[:, 0] / length, waves.surge_damping[:, 0] / length,
+                                 waves.sway_damping[:, 0] / length, 0.5 * length**2], axis=1))
+        f.wcomp = keep(np.stack([np.broadcast_to(waves.depth_mean, (n, f.nwave)),
+                                 np.broadcast_to(waves.root_amplitude, (n, f.nwave))], axis=2))
+    gusts = None if environment is None else environment.gusts
+    f.air = int(gusts is not None)
+    if gusts is None:
+        f.ngust, f.gust, f.airhull = 0, keep(np.zeros(1)), keep(np.zeros(1))
+        return
+    f.ngust = len(gusts.amplitude)
+    f.gust = keep(np.stack([gusts.amplitude, gusts.frequency, gusts.phase], axis=1))
+    f.air_speed = gusts.mean_speed
+    f.air_dir[:] = (np.cos(gusts.direction), np.sin(gusts.direction))
+    f.airhull = keep([(h.frontal_area, h.lateral_area, h.length, h.lateral_centroid, h.cd_transverse,
+                       h.cd_longitudinal_head, h.cd_longitudinal_stern, h.cross_force)
+                      for h in environment.wind_hulls])
 
 
 def check_crafts(crafts) -> None:

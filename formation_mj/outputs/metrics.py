@@ -143,4 +143,5 @@ def summarize(result: RunResult) -> dict:
                        "contact_time_s": None if result.contacts is None else result.contacts[1]},
         "followers": followers,
         "thrusters": None if result.thrusters is None else dict(result.thrusters),
+        "environment": None if result.environment is None else dict(result.environment),
     }

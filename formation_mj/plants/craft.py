@@ -27,6 +27,7 @@ import numpy as np
 from formation_mj.dynamics.craft import Craft, body_derivative
 from formation_mj.dynamics.current import Current
 from formation_mj.dynamics.disturbances import DisturbanceField
+from formation_mj.environment.field import EnvironmentField
 from formation_mj.errors import NativeUnavailable, PlantDiverged, PlantError
 from formation_mj.plants.base import whole_steps
 from formation_mj.plants.callback import native_forces, passive_forces
@@ -48,6 +49,8 @@ class CraftFleet:
         physics_step: RK4 step, s.
         current: the ocean current.
         disturbance: None, or ``delta(t) -> (N, 3)`` body-frame disturbance accelerations.
+        environment: None, or the sea and wind (``environment.EnvironmentField``): body-frame
+            forces, a pure function of time, poses and body velocities.
     """
 
     names: tuple[str, ...]
@@ -57,6 +60,7 @@ class CraftFleet:
     physics_step: float
     current: Current = Current()
     disturbance: Callable[[float], np.ndarray] | None = None
+    environment: EnvironmentField | None = None
 
     def __post_init__(self) -> None:
         n = len(self.names)
@@ -111,11 +115,12 @@ def fleet_accelerations(fleet: CraftFleet, groups, t: float, q: np.ndarray, qdot
         rate = np.stack([c * world_rate[:, 0] + s * world_rate[:, 1], -s * world_rate[:, 0] + c * world_rate[:, 1]],
                         axis=1)
     delta = np.zeros((len(q), 3)) if fleet.disturbance is None else fleet.disturbance(t)
+    external = None if fleet.environment is None else fleet.environment.total(t, q, nu)
     nu_dot = np.empty((len(q), 3))
     n_dot = np.empty(len(n))
     for craft, rows, thr in groups:
         nu_dot[rows], n_dot[thr] = body_derivative(craft, nu[rows], n[thr], command[thr], flow[rows], rate[rows],
-                                                   delta[rows])
+                                                   delta[rows], None if external is None else external[rows])
     ax = nu_dot[:, 0] - nu[:, 2] * nu[:, 1]  # the body frame rotates: add omega x v
     ay = nu_dot[:, 1] + nu[:, 2] * nu[:, 0]
     return np.stack([c * ax - s * ay, s * ax + c * ay, nu_dot[:, 2]], axis=1), n_dot
@@ -254,7 +259,8 @@ class CraftMujocoPlant(_CraftPlant):
             assert isinstance(field, DisturbanceField)  # checked in __init__
             self._forces = pack_forces(self.index["qpos"], self.index["dof"], self.index["mass"],
                                        [c.nominal for c in self.fleet.crafts], field, self.fleet.current, False,
-                                       np.zeros((n, 3)), np.zeros(n), self.fleet.crafts, self.index["act"])
+                                       np.zeros((n, 3)), np.zeros(n), self.fleet.crafts, self.index["act"],
+                                       self.fleet.environment)
             self._stack.enter_context(native_forces(self.data, self._forces))
             self._stack.enter_context(native.timers_off())
             lib = native.load()

@@ -1,0 +1,181 @@
+"""The sea and wind in the plants and scenes (issue 23): MuJoCo integrates the model plant's
+equations with the environment's loads, the loads are pure functions of the seed, a run
+records them, and bad [sea] and [wind] tables give one-line errors."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from formation_mj import load_scene, run
+from formation_mj.config.craft_file import load_craft
+from formation_mj.dynamics.current import Current
+from formation_mj.environment.field import EnvironmentField
+from formation_mj.environment.spectra import WaveSpectrum
+from formation_mj.environment.waves import Sea
+from formation_mj.environment.wind import Wind
+from formation_mj.errors import ParameterError, SceneError
+from formation_mj.plants.craft import CraftFleet, CraftModelPlant, CraftMujocoPlant
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _environment(crafts, scale: float, seed: int = 3) -> EnvironmentField:
+    spectrum = WaveSpectrum("jonswap", hs=1.875, tp=6.85, gamma=3.3).froude_scaled(scale)
+    sea = Sea(spectrum, from_direction=math.radians(40.0), spreading=4.0, components=60, froude_scale=scale)
+    return EnvironmentField(crafts, sea, Wind(9.0, math.radians(300.0), froude_scale=scale), seed)
+
+
+def _fleet(name: str, environment: bool = True) -> CraftFleet:
+    craft = load_craft(name)
+    scale = 70.0 if name == "cybership2" else 1.0
+    crafts = (craft, craft)
+    return CraftFleet(("a", "b"), crafts, np.array([[0.0, 0.0, 0.3], [3.0, 1.0, -1.0]]),
+                      np.array([[0.2, 0.0, 0.0], [0.0, 0.05, 0.1]]), 0.02, Current((0.05, -0.03)),
+                      environment=_environment(crafts, scale) if environment else None)
+
+
+def _maneuver(plant, seconds: float) -> np.ndarray:
+    low, high = plant.fleet.command_limits()
+    rng = np.random.default_rng(5)
+    with plant:
+        for _ in range(int(seconds)):
+            plant.set_commands(rng.uniform(0.8 * low, high))
+            plant.advance_commands(1.0)
+    return plant.state()[0]
+
+
+@pytest.mark.parametrize("engine", ["python", "native"])
+@pytest.mark.parametrize("name", ["otter", "cybership2"])
+def test_mujoco_integrates_the_model_plant_in_a_sea_with_wind(name, engine):
+    """MuJoCo with the sea and wind in its callback, in Python or in fleet.c, against numpy."""
+    fleet = _fleet(name)
+    model = _maneuver(CraftModelPlant(fleet), 10.0)
+    mujoco_plant = CraftMujocoPlant(fleet, engine=engine)
+    assert mujoco_plant.engine == engine
+    sim = _maneuver(mujoco_plant, 10.0)
+    calm = _maneuver(CraftModelPlant(_fleet(name, environment=False)), 10.0)
+    assert np.abs(model - calm).max() > 0.05  # the sea and wind moved the hulls
+    assert np.abs(model - sim).max() <= 1e-9
+
+
+def test_fleet_c_applies_each_load_as_python_does():
+    """The native callback's generalized force against the Python callback's, load by load
+    (waves only, wind only, both), at random states of a mixed fleet."""
+    otter, cs2 = load_craft("otter"), load_craft("cybership2")
+    crafts = (otter, cs2, otter)
+    rng = np.random.default_rng(9)
+    q0, v0 = rng.normal(size=(3, 3)) * 4, rng.normal(size=(3, 3)) * 0.5
+    full = _environment(crafts, 1.0)
+    shafts = rng.uniform(-50, 50, 2 + 3 + 2)
+    for sea, wind in ((full.sea, None), (None, full.wind), (full.sea, full.wind)):
+        env = EnvironmentField(crafts, sea, wind, 3)
+        fleet = CraftFleet(("a", "b", "c"), crafts, q0, v0, 0.02, environment=env)
+        forces = []
+        for engine in ("python", "native"):
+            plant = CraftMujocoPlant(fleet, engine=engine)
+            with plant:
+                plant.data.time = 7.3
+                plant.data.act[plant.index["act"]] = shafts
+                mujoco.mj_forward(plant.model, plant.data)
+                forces.append(plant.data.qfrc_passive.copy())
+        assert np.allclose(forces[0], forces[1], rtol=1e-12, atol=1e-9), (sea is not None, wind is not None)
+
+
+def test_the_loads_are_a_pure_function_of_seed_time_and_state():
+    crafts = (load_craft("otter"),) * 3
+    rng = np.random.default_rng(0)
+    q, nu = rng.normal(size=(3, 3)) * 5, rng.normal(size=(3, 3))
+    a, b, c = _environment(crafts, 1.0), _environment(crafts, 1.0), _environment(crafts, 1.0, seed=4)
+    for t in (0.0, 13.37):
+        la, lb, lc = a.loads(t, q, nu), b.loads(t, q, nu), c.loads(t, q, nu)
+        assert all(np.array_equal(la[k], lb[k]) for k in la)
+        assert not np.allclose(la["waves"], lc["waves"])
+        assert np.array_equal(a.total(t, q, nu), la["waves"] + la["drift"] + la["wind"])
+
+
+def test_a_craft_without_an_environment_table_is_refused_in_a_sea(tmp_path):
+    text = (ROOT / "models" / "otter.toml").read_text()
+    text = text[:text.index("[environment]")] + text[text.index("# Two fixed stern propellers"):]
+    text = text.replace('name = "otter"', 'name = "bare"').replace('mjcf = "otter.xml"',
+                                                                 f'mjcf = "{ROOT / "models" / "otter.xml"}"')
+    bare = tmp_path / "bare.toml"
+    bare.write_text(text, encoding="utf-8")
+    craft = load_craft(bare)
+    assert craft.exposure is None
+    with pytest.raises(ParameterError, match=r"craft 'bare' has no \[environment\] table"):
+        _environment((craft,), 1.0)
+
+
+@pytest.fixture(scope="module")
+def sea_run():
+    scene = load_scene(ROOT / "scenes" / "otter_wedge_sea4.toml", ("simulation.duration_s=6",))
+    return scene, run(scene, "model")
+
+
+def test_a_run_records_the_environment_by_kind(sea_run):
+    scene, result = sea_run
+    extras = result.trajectory.extras
+    n = len(scene.vessels)
+    k = len(result.trajectory.time)
+    assert extras["wave_elevation"].shape == (k, n) and extras["wind_speed"].shape == (k, n)
+    for kind in ("waves", "drift", "wind"):
+        assert extras[f"{kind}_force"].shape == (k, n, 3)
+    assert 0.1 < np.abs(extras["wave_elevation"]).max() < 3.0
+    assert np.abs(extras["waves_force"]).max() > 10.0
+    assert np.all(extras["wind_speed"][1:] > 3.0)
+    sea = result.environment["sea"]
+    assert sea["hs_m"] == pytest.approx(1.875) and sea["tp_s"] == pytest.approx(6.846, abs=1e-3)
+    assert result.environment["wind"]["full_scale_speed_m_s"] == 9.0
+
+
+def test_froude_scaled_sea_in_a_scene_summary(tmp_path):
+    text = (ROOT / "scenes" / "cybership2_wedge.toml").read_text()
+    path = tmp_path / "cs2_sea.toml"
+    path.write_text(text.replace("[vessel_types.", "[sea]\nsea_state = 4\nfroude_scale = 70.0\n\n"
+                                 "[wind]\nspeed_m_s = 9.0\n\n[vessel_types.", 1))
+    scene = load_scene(path, ("simulation.duration_s=1",))
+    assert scene.sea is not None and scene.wind is not None
+    assert scene.sea.spectrum.hs == pytest.approx(1.875 / 70) and scene.wind.froude_scale == 70.0
+    summary = run(scene, "model").environment
+    assert summary["sea"]["full_scale_hs_m"] == pytest.approx(1.875)
+    assert summary["sea"]["hs_m"] == pytest.approx(1.875 / 70)
+    assert summary["wind"]["speed_m_s"] == pytest.approx(9.0 / math.sqrt(70))
+
+
+@pytest.mark.parametrize("setting,message", [
+    ("sea.sea_state=12", "sea.sea_state: must be a WMO sea-state code 0-9"),
+    ("sea.gamma=0.5", "sea.gamma: must be in [1, 10]"),
+    ("sea.spectrum='bretschneider'", "sea.spectrum: must be one of jonswap, pierson-moskowitz, table"),
+    ("sea.components=0", "sea.components: must be an integer in [1, 10000]"),
+    ("sea.froude_scale=-2", "sea.froude_scale: must be positive"),
+    ("sea.hs_m=2.0", "sea.hs_m: give sea_state or hs_m and tp_s, not both"),
+    ("sea.spreading_s=-1", "sea.spreading_s: must be in [0, 100]"),
+    ("sea.colour='blue'", "sea.colour: unknown key"),
+    ("wind.speed_m_s=-3", "wind.speed_m_s: must be in [0, 100] m/s"),
+    ("wind.gusts='harris'", "wind.gusts: must be one of norsok, none"),
+    ("wind.froude_scale=10", "wind.froude_scale: differs from sea.froude_scale (1)"),
+])
+def test_bad_sea_and_wind_keys_are_named(setting, message):
+    with pytest.raises(SceneError) as error:
+        load_scene(ROOT / "scenes" / "otter_wedge_sea4.toml", (setting,))
+    assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_a_sea_on_the_papers_hulls_is_refused_in_one_line():
+    result = subprocess.run([sys.executable, "-m", "formation_mj", "run", str(ROOT / "scenes" / "paper_triangle.toml"),
+                             "--set", "sea.sea_state=3", "--quiet"], capture_output=True, text=True)
+    assert result.returncode != 0
+    assert "sea: waves and wind act on crafts only" in result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_sea_state_zero_is_calm():
+    scene = load_scene(ROOT / "scenes" / "otter_wedge_sea4.toml", ("sea.sea_state=0",))
+    assert scene.sea is None
