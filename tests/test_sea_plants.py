@@ -132,7 +132,8 @@ def test_a_run_records_the_environment_by_kind(sea_run):
     assert np.all(extras["wind_speed"][1:] > 3.0)
     sea = result.environment["sea"]
     assert sea["hs_m"] == pytest.approx(1.875) and sea["tp_s"] == pytest.approx(6.846, abs=1e-3)
-    assert result.environment["wind"]["full_scale_speed_m_s"] == 9.0
+    # fully developed: U_19.5 = sqrt(9.81 x 1.875 / 0.21) = 9.359 m/s, times (10 / 19.5)^(1/7) = 0.9089
+    assert result.environment["wind"]["full_scale_speed_m_s"] == pytest.approx(9.359 * 0.9089, rel=1e-3)
 
 
 def test_froude_scaled_sea_in_a_scene_summary(tmp_path):
@@ -158,7 +159,8 @@ def test_froude_scaled_sea_in_a_scene_summary(tmp_path):
     ("sea.hs_m=2.0", "sea.hs_m: give sea_state or hs_m and tp_s, not both"),
     ("sea.spreading_s=-1", "sea.spreading_s: must be in [0, 100]"),
     ("sea.colour='blue'", "sea.colour: unknown key"),
-    ("wind.speed_m_s=-3", "wind.speed_m_s: must be in [0, 100] m/s"),
+    ("wind.speed_m_s=3", "wind.speed_m_s: give speed_m_s or fully_developed, not both"),
+    ("wind.fully_developed=false", "wind.speed_m_s: required key is missing"),
     ("wind.gusts='harris'", "wind.gusts: must be one of norsok, none"),
     ("wind.froude_scale=10", "wind.froude_scale: differs from sea.froude_scale (1)"),
 ])
@@ -178,4 +180,4 @@ def test_a_sea_on_the_papers_hulls_is_refused_in_one_line():
 
 def test_sea_state_zero_is_calm():
     scene = load_scene(ROOT / "scenes" / "otter_wedge_sea4.toml", ("sea.sea_state=0",))
-    assert scene.sea is None
+    assert scene.sea is None and scene.wind is not None and scene.wind.speed == 0.0

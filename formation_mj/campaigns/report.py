@@ -17,7 +17,8 @@ __all__ = ["write_report", "group_table", "axis_label", "FOLLOWER_METRICS"]
 SEPARATION_METRICS = ("min_separation_m", "close_approaches", "collisions")  # results.csv columns
 SEPARATION_KEYS = ("min_distance_m", "close_approaches", "collisions")  # from summary["separation"]
 FOLLOWER_METRICS = ("settle_time_s", "final_position_error_m", "ultimate_bound_m", "peak_abs_tau1", "peak_abs_tau2",
-                    "peak_applied_abs_tau1", "peak_applied_abs_tau2", "saturated_s")
+                    "peak_applied_abs_tau1", "peak_applied_abs_tau2", "saturated_s", "rms_error_second_half_m",
+                    "p95_error_second_half_m", "thruster_saturated_s", "thruster_activity_rad_s2")
 
 
 def _cell(value) -> str:
@@ -57,7 +58,8 @@ def _numeric(records, name):
 
 GROUP_COLUMNS = ("runs", "settled", "diverged", "failed", "median_settle_s", "worst_settle_s",
                  "median_final_error_m", "median_ultimate_bound_m", "median_peak_abs_tau2", "median_saturated_s",
-                 "smallest_separation_m", "runs_with_close_approaches")
+                 "smallest_separation_m", "runs_with_close_approaches", "median_rms_error_m", "median_p95_error_m",
+                 "median_thruster_saturated_s", "median_thruster_activity_rad_s2")
 
 
 def _median(values) -> float | None:
@@ -69,7 +71,8 @@ def group_table(records: dict[int, dict], name: str, by: str | None = None) -> l
     """One row per value of the parameter ``name`` (e.g. a grid over ``controller.law``),
     and of ``by`` too where given (e.g. the report's x): how many runs settle, diverge or
     fail, and medians over runs of the worst follower's final error, ultimate bound, peak
-    |tau2| and time saturated (``GROUP_COLUMNS``)."""
+    |tau2|, time saturated, RMS and 95th percentile of its error over the second half of the
+    run, and (crafts) its busiest thruster's saturated time and activity (``GROUP_COLUMNS``)."""
     def key(r):
         return (_cell(r["parameters"].get(name)), _cell(r["parameters"].get(by)) if by else None)
 
@@ -98,7 +101,11 @@ def group_table(records: dict[int, dict], name: str, by: str | None = None) -> l
                                                    if s.get("separation", {}).get("min_distance_m") is not None),
                                                   default=None),
                      "runs_with_close_approaches": sum(bool(s.get("separation", {}).get("close_approaches"))
-                                                       for s in ok)})
+                                                       for s in ok),
+                     "median_rms_error_m": _median(worst("rms_error_second_half_m")),
+                     "median_p95_error_m": _median(worst("p95_error_second_half_m")),
+                     "median_thruster_saturated_s": _median(worst("thruster_saturated_s")),
+                     "median_thruster_activity_rad_s2": _median(worst("thruster_activity_rad_s2"))})
     return rows
 
 

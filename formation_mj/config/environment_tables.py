@@ -5,8 +5,10 @@
 ``table_frequency_hz`` and ``table_density_m2_hz``), ``gamma``, ``from_deg`` (compass, where
 the waves come from), ``spreading_s`` (cos-2s; 0 long-crested), ``components``,
 ``froude_scale`` (the values are full scale; the hulls are models at 1:froude_scale).
-``[wind]``: ``speed_m_s`` (1-hour mean at 10 m, full scale), ``from_deg``, ``gusts``
-("norsok" or "none"), ``components``, ``froude_scale`` (default: the sea's).
+``[wind]``: ``speed_m_s`` (1-hour mean at 10 m, full scale) or ``fully_developed = true``
+(the wind of the sea's Hs, ``environment.wind.fully_developed_wind_speed``; 0 in sea state
+0), ``from_deg``, ``gusts`` ("norsok" or "none"), ``components``, ``froude_scale``
+(default: the sea's).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import math
 from formation_mj.config.toml_table import TomlTable
 from formation_mj.environment.spectra import WaveSpectrum, sea_state
 from formation_mj.environment.waves import Sea
-from formation_mj.environment.wind import Wind
+from formation_mj.environment.wind import Wind, fully_developed_wind_speed
 from formation_mj.errors import ParameterError
 
 __all__ = ["read_sea", "read_wind"]
@@ -86,8 +88,18 @@ def read_wind(top: TomlTable, sea: Sea | None) -> Wind | None:
     if sea is not None and scale != sea.froude_scale:
         raise t.error(f"differs from sea.froude_scale ({sea.froude_scale:g}): one scale for both", "froude_scale")
     fields = {"speed": "speed_m_s", "from_direction": "from_deg", "gusts": "gusts", "components": "components"}
+    if t.get("fully_developed", "bool", False):
+        if "speed_m_s" in t.data:
+            raise t.error("give speed_m_s or fully_developed, not both", "speed_m_s")
+        if "sea" not in top.data:
+            raise t.error("needs a [sea] whose height sets the wind", "fully_developed")
+        full = sea.full_scale if sea is not None and sea.full_scale is not None else None
+        hs = 0.0 if full is None else (full.hs if full.kind != "table" else 4.0 * math.sqrt(full.moment(0)))
+        speed = fully_developed_wind_speed(hs)
+    else:
+        speed = t.get("speed_m_s", "float")
     try:
-        wind = Wind(t.get("speed_m_s", "float"), math.radians(t.get("from_deg", "float", 0.0)),
+        wind = Wind(speed, math.radians(t.get("from_deg", "float", 0.0)),
                     t.get("gusts", "str", "norsok"), t.get("components", "int", 50), scale)
     except ParameterError as exc:
         raise t.error(exc.problem, fields.get(exc.field or "", exc.field)) from None

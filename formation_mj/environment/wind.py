@@ -31,7 +31,7 @@ from formation_mj.environment.waves import direction_toward
 from formation_mj.errors import ParameterError
 
 __all__ = ["Wind", "WindGusts", "HullWindModel", "norsok_spectrum", "blendermann_loads", "AIR_DENSITY", "GUSTS",
-           "BLENDERMANN_TYPES"]
+           "BLENDERMANN_TYPES", "fully_developed_wind_speed"]
 
 AIR_DENSITY = 1.224  # kg/m^3, as Fossen's Blendermann implementation takes it
 SEED_TAG = 24
@@ -70,6 +70,15 @@ def norsok_spectrum(f, mean_speed: float, height: float = 10.0) -> np.ndarray:
     n = 0.468
     scaled = 172.0 * f * (height / 10.0) ** (2.0 / 3.0) * (mean_speed / 10.0) ** -0.75
     return 320.0 * (mean_speed / 10.0) ** 2 * (height / 10.0) ** 0.45 / (1.0 + scaled**n) ** (5.0 / (3.0 * n))
+
+
+def fully_developed_wind_speed(hs: float) -> float:
+    """Mean wind speed at 10 m (m/s) that raises a fully developed sea of significant height
+    ``hs`` (m): Pierson and Moskowitz's (1964) ``Hs = 0.21 U_19.5^2 / g``, carried to 10 m by
+    the 1/7 power law of a neutral wind profile."""
+    from formation_mj.environment.spectra import GRAVITY
+
+    return math.sqrt(GRAVITY * max(hs, 0.0) / 0.21) * (10.0 / 19.5) ** (1.0 / 7.0)
 
 
 @dataclasses.dataclass(frozen=True)

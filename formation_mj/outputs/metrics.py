@@ -77,6 +77,26 @@ def _peak(values: np.ndarray) -> float | None:
     return float(finite.max()) if finite.size else None
 
 
+def _second_half(time: np.ndarray, error: np.ndarray) -> dict:
+    """RMS and 95th percentile of a follower's formation error over the run's second half, m
+    (the steady part of a run in waves, where the error never settles to zero)."""
+    late = error[time >= 0.5 * time[-1]] if len(time) else error
+    late = late[np.isfinite(late)]
+    if not late.size:
+        return {"rms_error_second_half_m": None, "p95_error_second_half_m": None}
+    return {"rms_error_second_half_m": float(np.sqrt(np.mean(late**2))),
+            "p95_error_second_half_m": float(np.percentile(late, 95))}
+
+
+def _thruster_summary(thrusters, name: str) -> dict:
+    """A craft's busiest thruster: its saturated time (s) and activity (rad/s^2); {} for the paper's hulls."""
+    report = (thrusters or {}).get(name)
+    if report is None:
+        return {}
+    return {"thruster_saturated_s": max(report["saturated_s"].values()),
+            "thruster_activity_rad_s2": max(report["shaft_command_rate_rad_s2"].values())}
+
+
 def summarize(result: RunResult) -> dict:
     """The ``summary.json`` contents of a run (see docs/scenes.md, "Outputs")."""
     scene, traj = result.scene, result.trajectory
@@ -106,6 +126,8 @@ def summarize(result: RunResult) -> dict:
             "low_speed_active_s": (None if traj.low_speed is None
                                    else float(np.count_nonzero(traj.low_speed[:, i]) * sim.control_period)),
             "saturated_s": float(np.count_nonzero(saturated[:, j]) * sim.control_period),
+            **_second_half(traj.time, err),
+            **_thruster_summary(result.thrusters, name),
         }
     settles: list[float | None] = [f["settle_time_s"] for f in followers.values()]
     paper = result.law == "paper"

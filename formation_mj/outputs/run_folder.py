@@ -14,6 +14,7 @@ from formation_mj.simulation import RunResult
 __all__ = ["write_run", "FILES"]
 
 FILES = ("summary.json", "scene.toml", "trajectory.npz", "paths", "errors", "error_norm", "inputs")  # figures: + format
+# (and "environment", the sea and wind, for a scene with either)
 
 
 def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_options=None,
@@ -56,6 +57,11 @@ def write_run(result: RunResult, out: str | Path, *, video: bool = False, video_
         plots.plot_inputs(traj, np.array([m.inertia.m11 for m in models]), np.array([m.inertia.m33 for m in models]),
                           scene.input_limits, f.path(out, "inputs"), title=f"{scene.name}: inputs ({plant} plant{law})",
                           options=f)
+        if scene.sea is not None or scene.wind is not None:
+            from formation_mj.outputs.sea_plots import plot_environment
+
+            plot_environment(traj, scene, f.path(out, "environment"),
+                             title=f"{scene.name}: sea and wind ({plant} plant{law})", options=f)
     except OSError as exc:
         raise OutputError(f"{out}: cannot write the figures: {exc.strerror or exc}") from None
     if video:

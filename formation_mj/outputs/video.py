@@ -25,6 +25,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from formation_mj.config.scene import Scene
+from formation_mj.outputs.sea_overlay import SeaOverlay, plane_homography
 from formation_mj.plants.mjcf import CompiledScene, compile_scene, vessel_rgba
 from formation_mj.simulation import Trajectory
 
@@ -135,6 +136,7 @@ class FrameRenderer:
         xy = np.concatenate([trajectory.poses[..., :2].reshape(-1, 2), self._slots.reshape(-1, 2)])
         self._overview = (0.5 * (xy.min(axis=0) + xy.max(axis=0)), xy.max(axis=0) - xy.min(axis=0))
         self._trail_keys = [_trail_vertices(trajectory.poses[:, i]) for i in range(len(names))]
+        self._sea = _sea_overlay(scene)
 
     def __enter__(self) -> "FrameRenderer":
         return self
@@ -263,7 +265,12 @@ class FrameRenderer:
         self._aim(poses, slots)
         self.renderer.update_scene(self.data, self.camera)
         self._overlays(t, poses, slots, k)
-        return self._caption(self.renderer.render(), t, k)
+        frame = self.renderer.render()
+        if self._sea is not None:
+            centre = poses[:, :2].mean(axis=0)
+            homography = plane_homography(self.project, centre, max(1.0, 0.25 * self.camera.distance))
+            frame = self._sea.apply(frame, t, poses, homography, self.project)
+        return self._caption(frame, t, k)
 
     def frames(self) -> Iterator[np.ndarray]:
         for t in self.frame_times:
@@ -283,6 +290,17 @@ class FrameRenderer:
         col = (x - cam.frustum_center + half_w) / (2 * half_w) * self.options.width
         row = (half_h - (y - 0.5 * (cam.frustum_top + cam.frustum_bottom))) / (2 * half_h) * self.options.height
         return np.stack([col, row], axis=-1)
+
+
+def _sea_overlay(scene: Scene) -> SeaOverlay | None:
+    """The scene's sea and wind for its frames (drawn again from the scene's seed), or None."""
+    if scene.sea is None and scene.wind is None:
+        return None
+    components = None if scene.sea is None else scene.sea.draw(scene.simulation.seed)
+    hs = 0.0 if components is None else 4.0 * math.sqrt(components.variance)
+    footprints = [(v.type.craft.length, v.type.craft.beam) if v.type.craft is not None else (1.0, 0.5)
+                  for v in scene.vessels]
+    return SeaOverlay(components, hs, np.array(footprints), scene.wind)
 
 
 def render_video(scene: Scene, trajectory: Trajectory, path: Path, options: VideoOptions = VideoOptions(),

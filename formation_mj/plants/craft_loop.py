@@ -72,6 +72,7 @@ class CraftLoopPlant:
         n, p = len(crafts), self.fleet.thruster_count
         self._commands = np.zeros(p)
         self.saturated_time = np.zeros(p)  # s each thruster was held at a limit
+        self._travel = np.zeros(p)  # sum of |change of shaft command| between periods, rad/s
         self._error_squares = np.zeros((n, 2))  # integral of (applied - commanded)^2 dt, surge N^2 s, yaw (N m)^2 s
         self._error_peak = np.zeros((n, 2))
         self._commanded_squares = np.zeros((n, 2))
@@ -98,6 +99,8 @@ class CraftLoopPlant:
         demand = np.stack([wanted[:, 0], np.zeros(len(wanted)), wanted[:, 1]], axis=1)
         for craft, rows, thrusters in self._groups:
             commands, saturated = craft.thrusters.allocate_many(demand[rows])
+            if self._period_total > 0:  # the first command is a start, not activity
+                self._travel[thrusters] += np.abs(commands - self._commands[thrusters])
             self._commands[thrusters] = commands
             self.saturated_time[thrusters] += duration * saturated
         self.inner.set_commands(self._commands)
@@ -111,7 +114,8 @@ class CraftLoopPlant:
         self._period_total += duration
 
     def thruster_report(self) -> dict[str, dict]:
-        """Per vessel: each thruster's saturated time, and the commanded against the applied surge
+        """Per vessel: each thruster's saturated time and activity (the mean rate of change of its
+        shaft command, rad/s^2: what wears a thruster), and the commanded against the applied surge
         force and yaw moment (RMS commanded, RMS and largest difference, sampled at the end of
         every control period)."""
         span = max(self._period_total, 1e-300)
@@ -123,6 +127,8 @@ class CraftLoopPlant:
                 "craft": craft.name,
                 "saturated_s": {t: float(s) for t, s in zip(craft.thrusters.names,
                                                             self.saturated_time[self._slices[i]])},
+                "shaft_command_rate_rad_s2": {t: float(x / span) for t, x in zip(craft.thrusters.names,
+                                                                                 self._travel[self._slices[i]])},
                 "rms_commanded_surge_force_n": float(rms_commanded[0]),
                 "rms_commanded_yaw_moment_nm": float(rms_commanded[1]),
                 "rms_surge_force_error_n": float(rms_error[0]),
