@@ -181,3 +181,20 @@ def test_a_sea_on_the_papers_hulls_is_refused_in_one_line():
 def test_sea_state_zero_is_calm():
     scene = load_scene(ROOT / "scenes" / "otter_wedge_sea4.toml", ("sea.sea_state=0",))
     assert scene.sea is None and scene.wind is not None and scene.wind.speed == 0.0
+
+
+def test_a_run_folder_of_a_sea_has_its_figure_and_its_loads(sea_run, tmp_path):
+    from formation_mj import write_run
+    from formation_mj.simulation import Trajectory
+
+    _, result = sea_run
+    summary = write_run(result, tmp_path / "run", command=["test"])
+    assert (tmp_path / "run" / "environment.png").stat().st_size > 10_000
+    assert summary["environment"]["sea"]["components"] == 100
+    follower = summary["followers"]["otter1"]
+    assert follower["rms_error_second_half_m"] > 0 and follower["p95_error_second_half_m"] >= follower[
+        "rms_error_second_half_m"] * 0.5
+    assert follower["thruster_activity_rad_s2"] > 0
+    with np.load(tmp_path / "run" / "trajectory.npz") as arrays:
+        again = Trajectory.from_arrays(arrays)
+    assert np.array_equal(again.extras["waves_force"], result.trajectory.extras["waves_force"])

@@ -177,3 +177,40 @@ def test_a_wide_fleet_is_drawn_over_water_with_a_summary_caption(gl_available, t
         caption = image[:80, :300]
         assert caption.mean() < water.mean()  # the dark panel, three lines high at most
         assert image[100:110, :300].reshape(-1, 3).mean(axis=0)[2] > 100  # water below it, not a 25-line panel
+
+
+@pytest.fixture(scope="module")
+def sea_run():
+    from formation_mj import load_scene
+    from helpers import ROOT
+
+    scene = load_scene(ROOT / "scenes" / "otter_wedge_sea4.toml", ("simulation.duration_s=4",))
+    return scene, simulation.run(scene, "model").trajectory
+
+
+def test_frames_of_a_sea_shade_the_water_by_its_elevation_and_show_the_wind(gl_available, sea_run):
+    """Water pixels brighten where the sea at their point of the plane is high and darken where
+    it is low (sampled away from the overlays); the wind panel sits in the lower right."""
+    from formation_mj.outputs.video import FrameRenderer, VideoOptions
+
+    scene, traj = sea_run
+    with FrameRenderer(scene, traj, VideoOptions(width=640, height=360)) as frames:
+        shaded = frames.render(3.0).astype(float)
+        sea, frames._sea = frames._sea, None
+        calm = frames.render(3.0).astype(float)
+        frames._sea = sea
+        components = scene.sea.draw(scene.simulation.seed)
+        rows, cols = np.mgrid[60:300:20, 40:600:20]
+        cols, rows = cols.ravel(), rows.ravel()
+        from formation_mj.outputs.sea_overlay import plane_homography
+
+        poses = traj.poses[30]
+        h = plane_homography(frames.project, poses[:, :2].mean(axis=0), 0.25 * frames.camera.distance)
+        world = np.c_[cols, rows, np.ones(len(cols))] @ h.T
+        zeta = components.elevation(3.0, world[:, :2] / world[:, 2:])
+        change = (shaded - calm)[rows, cols].mean(axis=1)
+        water = np.abs(calm[rows, cols] - np.median(calm[rows, cols], axis=0)).max(axis=1) < 40  # not on overlays
+        assert water.sum() > 100
+        assert np.corrcoef(zeta[water], change[water])[0, 1] > 0.9
+        corner = shaded[300:, 540:]
+        assert (corner.min(axis=2) > 240).sum() > 20  # the white arrow and its label

@@ -179,8 +179,8 @@ def _exposure(top: TomlTable, length: float, beam: float) -> HullExposure | None
     try:
         return HullExposure(draft, waterline_beam, HullWindModel(length=length, **values), source)
     except ParameterError as exc:
-        key = {"draft": "draft_m", "waterline_beam": "waterline_beam_m", **_WIND_KEYS}.get(exc.field or "", exc.field)
-        raise table.error(exc.problem, key) from None
+        keys = {"draft": "draft_m", "waterline_beam": "waterline_beam_m", **_WIND_KEYS}
+        raise table.error(exc.problem, keys.get(exc.field or "", exc.field)) from None
 
 
 def _craft(top: TomlTable, folder: Path) -> Craft:

@@ -7,6 +7,7 @@
 //
 // Built at first use against the installed MuJoCo's headers (formation_mj/native/__init__.py).
 
+#define _GNU_SOURCE  // sincos: one call for a sine and a cosine of the same angle
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -102,7 +103,8 @@ static void sinc_pair(double s, double* value, double* slope) {
     *slope = -s / 3.0;
     return;
   }
-  double sn = sin(s), cs = cos(s);
+  double sn, cs;
+  sincos(s, &sn, &cs);
   *value = sn / s;
   *slope = (s * cs - sn) / (s * s);
 }
@@ -121,7 +123,8 @@ static void wave_force(const fm_forces* f, int i, double t, double x, double y, 
     double cb = f->wbeta[2 * k], sb = f->wbeta[2 * k + 1];
     double cchi = cb * ch + sb * sh, schi = sb * ch - cb * sh;  // chi = beta - heading
     double halfk = 0.5 * w[4] * cchi * L, speed = w[1] * w[0] * c[0];
-    double ct = cos(theta), st = sin(theta), sv, sd;
+    double ct, st, sv, sd;
+    sincos(theta, &st, &ct);
     sinc_pair(halfk, &sv, &sd);
     double i0 = L * sv, j1 = half_l2 * sd;
     X += cchi * i0 * speed * (dxl * ct - mx * w[1] * st);

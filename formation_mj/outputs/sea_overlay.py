@@ -58,7 +58,7 @@ class SeaOverlay:
             zeta = self.components.elevation(t, xy).reshape(u.shape)
             shade = np.clip(zeta / (0.5 * self.hs), -1.0, 1.0) * SHADE
             image = Image.fromarray(shade.astype(np.float32)).resize(
-                (len(cols) * GRID_PX, len(rows) * GRID_PX), Image.BICUBIC)
+                (len(cols) * GRID_PX, len(rows) * GRID_PX), Image.Resampling.BICUBIC)
             field = np.asarray(image)[:height, :width]
             mask = self._water(poses, project, (width, height))
             out = frame.astype(np.float32)
