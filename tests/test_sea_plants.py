@@ -198,3 +198,28 @@ def test_a_run_folder_of_a_sea_has_its_figure_and_its_loads(sea_run, tmp_path):
     with np.load(tmp_path / "run" / "trajectory.npz") as arrays:
         again = Trajectory.from_arrays(arrays)
     assert np.array_equal(again.extras["waves_force"], result.trajectory.extras["waves_force"])
+
+
+def test_threads_split_a_large_fleets_sea_without_changing_a_bit(monkeypatch):
+    """100 crafts x 260 wave components: fleet.c spreads the loads over threads; one thread,
+    two and three give the same generalized forces bit for bit, and Python's to round-off."""
+    otter = load_craft("otter")
+    n = 100
+    crafts = (otter,) * n
+    rng = np.random.default_rng(2)
+    poses = np.c_[rng.uniform(-50, 50, (n, 2)), rng.uniform(-3, 3, n)]
+    velocities = rng.normal(0, 0.5, (n, 3))
+    spectrum = WaveSpectrum("jonswap", hs=1.875, tp=6.85)
+    env = EnvironmentField(crafts, Sea(spectrum, spreading=10.0, components=260), Wind(8.5, 0.3), 1)
+    fleet = CraftFleet(tuple(f"o{i}" for i in range(n)), crafts, poses, velocities, 0.02, environment=env)
+    forces = {}
+    for engine, threads in (("native", "1"), ("native", "2"), ("native", "3"), ("python", "1")):
+        monkeypatch.setenv("OMP_NUM_THREADS", threads)
+        plant = CraftMujocoPlant(fleet, engine=engine)
+        with plant:
+            plant.data.time = 4.2
+            mujoco.mj_forward(plant.model, plant.data)
+            forces[engine, threads] = plant.data.qfrc_passive.copy()
+    assert np.array_equal(forces["native", "1"], forces["native", "2"])
+    assert np.array_equal(forces["native", "1"], forces["native", "3"])
+    assert np.allclose(forces["native", "1"], forces["python", "1"], rtol=1e-11, atol=1e-9)

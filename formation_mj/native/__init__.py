@@ -34,7 +34,7 @@ __all__ = ["NativeUnavailable", "load", "mujoco_library", "timers_off", "SOURCE"
 SOURCE = Path(__file__).with_name("fleet.c")
 HEADER = Path(__file__).with_name("fleet.h")  # the structs and codes shared with Python (native.header)
 # no FMA contraction and no fast-math: the same rounding as numpy's double arithmetic
-FLAGS = ("-O2", "-std=gnu11", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+FLAGS = ("-O2", "-std=gnu11", "-fPIC", "-shared", "-pthread", "-ffp-contract=off", "-fno-fast-math")
 
 
 def _cache_dir() -> Path:

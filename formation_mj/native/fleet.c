@@ -9,6 +9,7 @@
 
 #define _GNU_SOURCE  // sincos: one call for a sine and a cosine of the same angle
 #include <math.h>
+#include <pthread.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
@@ -103,10 +104,10 @@ static void sinc_pair(double s, double* value, double* slope) {
     *slope = -s / 3.0;
     return;
   }
-  double sn, cs;
+  double sn, cs, inverse = 1.0 / s;
   sincos(s, &sn, &cs);
-  *value = sn / s;
-  *slope = (s * cs - sn) / (s * s);
+  *value = sn * inverse;
+  *slope = (cs - *value) * inverse;  // (s cos s - sin s) / s^2
 }
 
 // wave_loads.WaveLoads.first_order + drift for vessel i at pose (x, y, heading), added to out
@@ -169,6 +170,60 @@ static void wind_force(const fm_forces* f, int i, double t, double x, double y, 
   out[2] -= q * cn * a[1] * a[2];
 }
 
+// environment.field.EnvironmentField.total for vessels [start, stop): ext (n, 3)
+static void environment_range(const fm_forces* f, const mjData* d, int start, int stop, double* ext) {
+  for (int i = start; i < stop; i++) {
+    const int* qa = f->qadr + 3 * i;
+    const int* da = f->dadr + 3 * i;
+    double th = d->qpos[qa[2]], c = cos(th), s = sin(th), x = d->qpos[qa[0]], y = d->qpos[qa[1]];
+    double qd0 = d->qvel[da[0]], qd1 = d->qvel[da[1]];
+    double v[3] = {c * qd0 + s * qd1, -s * qd0 + c * qd1, d->qvel[da[2]]};
+    double* out = ext + 3 * i;
+    out[0] = out[1] = out[2] = 0.0;
+    if (f->nwave) wave_force(f, i, d->time, x, y, th, out);
+    if (f->air) wind_force(f, i, d->time, x, y, th, v, out);
+  }
+}
+
+#define FM_MAX_THREADS 16
+#define FM_THREAD_WORK 20000  // vessels x (wave + gust components) from which threads pay for themselves
+
+typedef struct {
+  const fm_forces* f;
+  const mjData* d;
+  int start, stop;
+  double* ext;
+} environment_job;
+
+static void* environment_worker(void* arg) {
+  environment_job* job = (environment_job*)arg;
+  environment_range(job->f, job->d, job->start, job->stop, job->ext);
+  return 0;
+}
+
+// The environment's loads of every vessel, split over f->threads threads for a large fleet
+// (each vessel's load is computed alone, so the split changes no bit)
+static void environment_forces(const fm_forces* f, const mjData* d, double* ext) {
+  int threads = f->threads < FM_MAX_THREADS ? f->threads : FM_MAX_THREADS;
+  if (threads > f->n) threads = f->n;
+  if (threads < 2 || (long)f->n * (f->nwave + f->ngust) < FM_THREAD_WORK) {
+    environment_range(f, d, 0, f->n, ext);
+    return;
+  }
+  pthread_t ids[FM_MAX_THREADS];
+  environment_job jobs[FM_MAX_THREADS];
+  int started = 0;
+  for (int k = 1; k < threads; k++) {
+    jobs[k] = (environment_job){f, d, (int)((long)f->n * k / threads), (int)((long)f->n * (k + 1) / threads), ext};
+    if (pthread_create(&ids[k], 0, environment_worker, &jobs[k])) break;  // no thread: do the rest here
+    started = k;
+  }
+  environment_range(f, d, 0, (int)((long)f->n / threads), ext);
+  if (started + 1 < threads)
+    environment_range(f, d, (int)((long)f->n * (started + 1) / threads), f->n, ext);
+  for (int k = 1; k <= started; k++) pthread_join(ids[k], 0);
+}
+
 // dynamics.maneuvering.ManeuveringModel.acceleration of craft i at relative velocity nu, its
 // thrusters' force from the shaft speeds in d->act (dynamics.thrusters.ThrusterSet.body_force)
 // plus the environment's force ext
@@ -213,8 +268,9 @@ static void model_acceleration(const fm_forces* f, const mjData* d, int i, const
 
 // plants.model.fleet_rhs with tau = 0 (or the rotated disturbance for the fluid plant)
 static void add_forces(const fm_forces* f, const mjData* d, double* qfrc) {
-  double delta[3 * f->n];
+  double delta[3 * f->n], ext_all[f->nwave || f->air ? 3 * f->n : 1];
   disturbance(f, d->time, delta);
+  if (f->nwave || f->air) environment_forces(f, d, ext_all);
   for (int i = 0; i < f->n; i++) {
     const int* qa = f->qadr + 3 * i;
     const int* da = f->dadr + 3 * i;
@@ -228,8 +284,7 @@ static void add_forces(const fm_forces* f, const mjData* d, double* qfrc) {
       acc[2] = dl[2];
     } else {
       double v[3] = {c * qd0 + s * qd1, -s * qd0 + c * qd1, w}, vdot[3], ext[3] = {0.0, 0.0, 0.0};
-      if (f->nwave) wave_force(f, i, d->time, d->qpos[qa[0]], d->qpos[qa[1]], th, ext);
-      if (f->air) wind_force(f, i, d->time, d->qpos[qa[0]], d->qpos[qa[1]], th, v, ext);
+      if (f->nwave || f->air) ext[0] = ext_all[3 * i], ext[1] = ext_all[3 * i + 1], ext[2] = ext_all[3 * i + 2];
       if (!f->current) {
         model_acceleration(f, d, i, v, ext, vdot);
         for (int k = 0; k < 3; k++) vdot[k] += dl[k];

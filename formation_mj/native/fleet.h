@@ -70,7 +70,8 @@
   FIELD(IN_DOUBLE, gust)        /* (ngust, 3) amplitude m/s, omega rad/s, phase rad */ \
   FIELD(DOUBLE, air_speed)      /* mean, m/s */ \
   FIELD(DOUBLE2, air_dir)       /* cos, sin of the direction it blows toward */ \
-  FIELD(IN_DOUBLE, airhull)     /* (n, 8) A_F, A_L, L, s_L, CD_t, CD_l head, CD_l stern, delta */
+  FIELD(IN_DOUBLE, airhull)     /* (n, 8) A_F, A_L, L, s_L, CD_t, CD_l head, CD_l stern, delta */ \
+  FIELD(INT, threads)           /* threads for the environment's loads of a large fleet (1: none) */
 
 // The gains of controller.Gains that C reads, in this order (native/structs.py sets them by name)
 #define FM_GAIN_FIELDS(FIELD) \

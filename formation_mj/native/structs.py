@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+import os
 from ctypes import c_double, c_int, c_long, c_void_p
 
 import numpy as np
@@ -139,6 +140,15 @@ def pack_forces(qadr, dadr, mass, plant_models, field: DisturbanceField, current
     return Packed(f, keep)
 
 
+def environment_threads() -> int:
+    """Threads fleet.c may use for the sea's and wind's loads of a large fleet: ``OMP_NUM_THREADS``
+    where set (a campaign's workers set it to 1), else the CPUs this process may run on."""
+    value = os.environ.get("OMP_NUM_THREADS", "")
+    if value.isdigit() and int(value) > 0:
+        return int(value)
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
 def _pack_environment(f, keep: Keeper, environment) -> None:
     """The sea's components and each hull's wave and wind parameters, or none."""
     n = f.n
@@ -158,6 +168,7 @@ def _pack_environment(f, keep: Keeper, environment) -> None:
                                  waves.sway_damping[:, 0] / length, 0.5 * length**2], axis=1))
         f.wcomp = keep(np.stack([np.broadcast_to(waves.depth_mean, (n, f.nwave)),
                                  np.broadcast_to(waves.root_amplitude, (n, f.nwave))], axis=2))
+    f.threads = environment_threads()
     gusts = None if environment is None else environment.gusts
     f.air = int(gusts is not None)
     if gusts is None:
