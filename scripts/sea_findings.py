@@ -3,10 +3,12 @@
     python scripts/sea_findings.py RUN_FOLDER [--delta]
 
 RUN_FOLDER is the output of ``formation-mj campaign scenes/campaigns/sea_states.toml``.
-Prints one row per sea state, encounter and law: runs whose every follower settled within
-the scene's threshold (1.5 m), and over runs the median of the worst follower's RMS and 95th
-percentile formation error over the run's second half, its busiest thruster's saturated
-time and activity (mean rate of change of its shaft command).
+Prints one row per sea state, encounter and law: runs whose every follower stayed within the
+scene's threshold (1.5 m) over the run's second half, and over runs the median of the worst
+follower's largest, RMS and 95th-percentile formation error over that half, its busiest
+thruster's saturated time and activity (mean rate of change of its shaft command). (In waves
+the error never settles for good, so "settled" as the calm-water tables count it would only
+say where the last sample fell.)
 
 ``--delta`` also runs the paper's law in head and beam seas of every sea state (the
 campaign's scene and settings) and prints the sea as the paper's disturbance: the largest
@@ -39,8 +41,8 @@ def campaign_table(folder: Path) -> str:
     for r in records:
         p = r["parameters"]
         groups.setdefault((p["sea_state"], p["from_deg"], p["law"]), []).append(r)
-    lines = ["| sea state | encounter | law | settled | RMS error m | 95th percentile m | saturated s | "
-             "activity rad/s² |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| sea state | encounter | law | held within 1.5 m | largest error m | RMS error m | "
+             "95th percentile m | saturated s | activity rad/s² |", "|---|---|---|---|---|---|---|---|---|"]
 
     def median(values):
         values = [v for v in values if v is not None]
@@ -50,8 +52,9 @@ def campaign_table(folder: Path) -> str:
     for (state, direction, law), group in sorted(groups.items(), key=lambda g: (g[0][0], ORDER.index(g[0][1]),
                                                                                  laws.index(g[0][2]))):
         ok = [r["summary"] for r in group if r["status"] == "ok"]
-        settled = sum(s["formation_settle_time_s"] is not None for s in ok)
-        lines.append(f"| {state} | {direction} | {law} | {settled}/{len(group)} | "
+        largest = [_worst(s, "ultimate_bound_m") for s in ok]
+        held = sum(v is not None and v <= s["settle_threshold_m"] for v, s in zip(largest, ok))
+        lines.append(f"| {state} | {direction} | {law} | {held}/{len(group)} | {median(largest)} | "
                      f"{median([_worst(s, 'rms_error_second_half_m') for s in ok])} | "
                      f"{median([_worst(s, 'p95_error_second_half_m') for s in ok])} | "
                      f"{median([_worst(s, 'thruster_saturated_s') for s in ok])} | "
@@ -69,7 +72,7 @@ def delta_table() -> str:
     for index in range(len(campaign)):
         spec = campaign.run(index)
         p = spec.parameters
-        if p["law"] != "paper" or p["from_deg"] == "following":
+        if p["law"] != "paper" or p["from_deg"] == "following" or p.get("replicate", 0) != 0:
             continue
         scene = campaign.scene(spec)
         result = run(scene, campaign.plant)
