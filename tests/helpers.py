@@ -122,3 +122,15 @@ class HeldInputNetwork:
         i = self.names.index(name)
         z, psi, _, drift = error_terms(self.models[i], self.scene.gains, q[i, 2], v[i], ref)
         return z, psi, drift, v[i], ref
+
+
+def random_maneuver(plant, seconds: float, seed: int) -> np.ndarray:
+    """Drive a craft plant with shaft commands that change every second (turns both ways,
+    astern: uniform between 0.8 of the astern limit and the ahead limit); its final poses."""
+    low, high = plant.fleet.command_limits()
+    rng = np.random.default_rng(seed)
+    with plant:
+        for _ in range(int(seconds)):
+            plant.set_commands(rng.uniform(0.8 * low, high))
+            plant.advance_commands(1.0)
+    return plant.state()[0]

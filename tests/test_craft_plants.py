@@ -9,6 +9,7 @@ import pytest
 from formation_mj.config.craft_file import load_craft
 from formation_mj.dynamics.current import Current
 from formation_mj.plants.craft import CraftFleet, CraftModelPlant, CraftMujocoPlant
+from helpers import random_maneuver
 
 
 def _fleet(name: str, step: float, current=Current()) -> CraftFleet:
@@ -18,13 +19,8 @@ def _fleet(name: str, step: float, current=Current()) -> CraftFleet:
 
 
 def _maneuver(plant, seconds: float) -> None:
-    """Commands that change every second: turns both ways, astern, a stop."""
-    low, high = plant.fleet.command_limits()
-    rng = np.random.default_rng(11)
-    with plant:
-        for _ in range(int(seconds)):
-            plant.set_commands(rng.uniform(0.8 * low, high))
-            plant.advance_commands(1.0)
+    """Commands that change every second: turns both ways, astern."""
+    random_maneuver(plant, seconds, 11)
 
 
 def _compare(name: str, seconds: float, step: float) -> float:

@@ -22,6 +22,7 @@ from formation_mj.environment.waves import Sea
 from formation_mj.environment.wind import Wind
 from formation_mj.errors import ParameterError, SceneError
 from formation_mj.plants.craft import CraftFleet, CraftModelPlant, CraftMujocoPlant
+from helpers import random_maneuver
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,13 +43,7 @@ def _fleet(name: str, environment: bool = True) -> CraftFleet:
 
 
 def _maneuver(plant, seconds: float) -> np.ndarray:
-    low, high = plant.fleet.command_limits()
-    rng = np.random.default_rng(5)
-    with plant:
-        for _ in range(int(seconds)):
-            plant.set_commands(rng.uniform(0.8 * low, high))
-            plant.advance_commands(1.0)
-    return plant.state()[0]
+    return random_maneuver(plant, seconds, 5)
 
 
 @pytest.mark.parametrize("engine", ["python", "native"])
