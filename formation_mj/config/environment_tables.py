@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 from formation_mj.config.toml_table import TomlTable
-from formation_mj.environment.spectra import WaveSpectrum, sea_state
+from formation_mj.environment.spectra import SPECTRA, WaveSpectrum, sea_state
 from formation_mj.environment.waves import Sea
 from formation_mj.environment.wind import Wind, fully_developed_wind_speed
 from formation_mj.errors import ParameterError
@@ -39,8 +39,8 @@ def _numbers(table: TomlTable, name: str) -> tuple[float, ...]:
 
 def _scale(table: TomlTable, default: float = 1.0) -> float:
     scale = table.get("froude_scale", "float", default)
-    if not scale > 0:
-        raise table.error(f"must be positive, got {scale!r}", "froude_scale")
+    if not 1.0 <= scale <= 1000.0:
+        raise table.error(f"must be in [1, 1000] (the ship over its model), got {scale!r}", "froude_scale")
     return scale
 
 
@@ -50,6 +50,8 @@ def read_sea(top: TomlTable) -> Sea | None:
         return None
     t = top.table("sea")
     kind = t.get("spectrum", "str", "jonswap")
+    if kind not in SPECTRA:
+        raise t.error(f"must be one of {', '.join(SPECTRA)}, got {kind!r}", "spectrum")
     code = t.get("sea_state", "int") if "sea_state" in t.data else None
     try:
         if kind == "table":
@@ -69,6 +71,8 @@ def read_sea(top: TomlTable) -> Sea | None:
                     return None
             else:
                 hs, tp = t.get("hs_m", "float"), t.get("tp_s", "float")
+            if kind != "jonswap" and "gamma" in t.data:
+                raise t.error(f"applies to a JONSWAP spectrum only, not {kind}", "gamma")
             spectrum = WaveSpectrum(kind, hs=hs, tp=tp, gamma=t.get("gamma", "float", 3.3 if kind == "jonswap" else 1.0))
         scale = _scale(t)
         sea = Sea(spectrum.froude_scaled(scale), math.radians(t.get("from_deg", "float", 0.0)),
