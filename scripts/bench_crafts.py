@@ -38,8 +38,8 @@ from formation_mj.plants.craft import CraftFleet, CraftModelPlant, CraftMujocoPl
 STEP = 0.02  # s, the otter_wedge scene's physics step
 
 
-def fleet(n: int, sea_components: int = 0) -> CraftFleet:
-    """n Otters 6 m apart; with ``sea_components``, in sea state 4 with its wind."""
+def fleet(n: int, sea_components: int = 0, step: float = STEP) -> CraftFleet:
+    """n Otters 6 m apart, RK4 steps of ``step`` s; with ``sea_components``, in sea state 4 with its wind."""
     craft = load_craft("otter")
     side = int(np.ceil(np.sqrt(n)))
     poses = np.array([[6.0 * (i % side), 6.0 * (i // side), 0.3] for i in range(n)])
@@ -48,13 +48,13 @@ def fleet(n: int, sea_components: int = 0) -> CraftFleet:
         hs, tp = sea_state(4)
         sea = Sea(WaveSpectrum("jonswap", hs=hs, tp=tp), spreading=10.0, components=sea_components)
         environment = EnvironmentField((craft,) * n, sea, Wind(fully_developed_wind_speed(hs), 0.3), 0)
-    return CraftFleet(tuple(f"o{i}" for i in range(n)), (craft,) * n, poses, np.tile([1.0, 0.0, 0.0], (n, 1)), STEP,
+    return CraftFleet(tuple(f"o{i}" for i in range(n)), (craft,) * n, poses, np.tile([1.0, 0.0, 0.0], (n, 1)), step,
                       environment=environment)
 
 
 def per_step(plant, seconds: float, repeats: int) -> float:
     """Best wall time of ``seconds`` simulated, per physics step, s."""
-    steps = round(seconds / STEP)
+    steps = round(seconds / plant.step)
     best = float("inf")
     with plant:
         rng = np.random.default_rng(0)
@@ -119,16 +119,18 @@ def sea_cost(sizes: list[int], seconds: float, repeats: int) -> None:
     for n, calm, sea in rows:
         print(f"{n:7d} {calm * 1e6:19.2f} {calm / rows[0][1]:6.2f} {sea * 1e6:13.2f} {sea / rows[0][2]:6.2f} "
               f"{sea / calm:10.2f}")
-    big = CraftMujocoPlant(fleet(500, 260), engine="native")
-    step = per_step(big, seconds, repeats)
-    data, bare = mujoco.MjData(big.model), float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(round(seconds / STEP)):
-            mujoco.mj_step(big.model, data)
-        bare = min(bare, (time.perf_counter() - start) / round(seconds / STEP))
-    print(f"500 Otters, 260 wave components and wind: {STEP / step:.2f}x real time ({step * 1e3:.2f} ms per "
-          f"{STEP} s step; MuJoCo's own step of the same model without the callback {bare * 1e3:.2f} ms)")
+    for step in (STEP, 0.05):  # the otter_wedge scene's step, and craft_findings.py's
+        big = CraftMujocoPlant(fleet(500, 260, step), engine="native")
+        wall = per_step(big, seconds, repeats)
+        data, bare = mujoco.MjData(big.model), float("inf")
+        for _ in range(repeats):
+            start = time.perf_counter()
+            for _ in range(round(seconds / step)):
+                mujoco.mj_step(big.model, data)
+            bare = min(bare, (time.perf_counter() - start) / round(seconds / step))
+        print(f"500 Otters, 260 wave components and wind, {step} s steps: {step / wall:.2f}x real time "
+              f"({wall * 1e3:.2f} ms per step; MuJoCo's own step of the same model without the callback "
+              f"{bare * 1e3:.2f} ms)")
     from formation_mj import load_scene, run
 
     root = Path(__file__).resolve().parents[1]
