@@ -286,7 +286,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     scene = load_scene(scene_path(args.scene), tuple(args.set), force=args.force)
     out = _output_folder(Path(args.out) if args.out else Path("runs") / f"{Path(args.scene).stem}-validation")
     _figures(args)
-    _say(args, f"validating {scene.path} on {', '.join(validation.VALIDATED_PLANTS)}")
+    plants = validation.plants_for(scene)
+    note = "" if plants == validation.VALIDATED_PLANTS else " (crafts: mujoco-fluid does not apply)"
+    _say(args, f"validating {scene.path} on {', '.join(plants)}{note}")
     bars: dict = {}
 
     def progress(plant: str, t: float, duration: float) -> None:
@@ -297,7 +299,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         bars[plant](t)
 
     try:
-        results, report = validation.validate(scene, progress=progress)
+        results, report = validation.validate(scene, plants, progress=progress)
     finally:
         for bar in bars.values():
             bar.close()

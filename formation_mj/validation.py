@@ -11,9 +11,10 @@ from formation_mj.config.scene import Scene
 from formation_mj.outputs import metrics
 from formation_mj.simulation import RunResult
 
-__all__ = ["compare", "validate", "VALIDATED_PLANTS"]
+__all__ = ["compare", "validate", "plants_for", "VALIDATED_PLANTS", "CRAFT_PLANTS"]
 
 VALIDATED_PLANTS = ("model", "mujoco", "mujoco-fluid")
+CRAFT_PLANTS = ("model", "mujoco")  # crafts have no mujoco-fluid plant: their hydrodynamics are Fossen's
 PAIRS = (("mujoco", "model"), ("mujoco-fluid", "model"), ("mujoco-fluid", "mujoco"))
 
 
@@ -40,9 +41,15 @@ def compare(a: RunResult, b: RunResult) -> dict:
     }
 
 
-def validate(scene: Scene, plants: tuple[str, ...] = VALIDATED_PLANTS, *,
+def plants_for(scene: Scene) -> tuple[str, ...]:
+    """The plants a scene is validated on: all three, or the model and MuJoCo plants for crafts."""
+    return CRAFT_PLANTS if any(v.type.craft is not None for v in scene.vessels) else VALIDATED_PLANTS
+
+
+def validate(scene: Scene, plants: tuple[str, ...] | None = None, *,
              progress: Callable[[str, float, float], None] | None = None) -> tuple[dict[str, RunResult], dict]:
-    """Run the scene on every plant and compare each pair (MuJoCo plants first)."""
+    """Run the scene on every plant (default ``plants_for(scene)``) and compare each pair (MuJoCo plants first)."""
+    plants = plants_for(scene) if plants is None else plants
     def reporter(plant):
         return None if progress is None else (lambda t, duration: progress(plant, t, duration))
 

@@ -222,3 +222,18 @@ def test_threads_split_a_large_fleets_sea_without_changing_a_bit(monkeypatch):
     assert np.array_equal(forces["native", "1"], forces["native", "2"])
     assert np.array_equal(forces["native", "1"], forces["native", "3"])
     assert np.allclose(forces["native", "1"], forces["python", "1"], rtol=1e-11, atol=1e-9)
+
+
+def test_validate_compares_a_craft_scene_on_the_plants_that_apply(tmp_path):
+    """`formation-mj validate` of a craft scene in a sea: the model and MuJoCo plants, agreeing
+    to round-off (mujoco-fluid has no craft model), exit 0."""
+    import json
+
+    out = tmp_path / "val"
+    result = subprocess.run([sys.executable, "-m", "formation_mj", "validate", str(ROOT / "scenes" / "otter_wedge_sea4.toml"),
+                             "--set", "simulation.duration_s=3", "--out", str(out), "--quiet"],
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    report = json.loads((out / "validation.json").read_text())
+    assert [(p["a"], p["b"]) for p in report["pairs"]] == [("mujoco", "model")]
+    assert report["pairs"][0]["max_position_deviation_m"] <= 1e-9
