@@ -526,7 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("dir", help="the campaign's output folder")
     _figure_arguments(rep)
     rep.set_defaults(func=_cmd_report)
-    val = _scene_command(sub, "validate", "run model, mujoco and mujoco-fluid and compare them", "runs/SCENE-validation")
+    val = _scene_command(sub, "validate", "run model, mujoco and mujoco-fluid (model and mujoco for crafts) and compare them", "runs/SCENE-validation")
     _figure_arguments(val)
     val.set_defaults(func=_cmd_validate)
     cal = _scene_command(sub, "calibrate", "fit mujoco-fluid's drag to the paper's damping and print the residuals",
