@@ -26,7 +26,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = ("tests/test_native.py", "tests/test_native_header.py", "tests/test_native_properties.py",
-         "tests/test_formations.py", "tests/test_craft_plants.py::test_the_native_engine_computes_the_same_craft_forces")
+         "tests/test_formations.py", "tests/test_craft_plants.py::test_the_native_engine_computes_the_same_craft_forces",
+         "tests/test_sea_plants.py::test_fleet_c_applies_each_load_as_python_does",
+         "tests/test_sea_plants.py::test_threads_split_a_large_fleets_sea_without_changing_a_bit")
 C = "formation_mj/native/fleet.c"
 MIRROR = "formation_mj/native/loop.py"  # the C loop's struct packed from the specs
 
@@ -47,6 +49,18 @@ MUTANTS = (
     Mutant("craft-cross-flow-moment-dropped", C, "      Ns += drag * x;", "      Ns += 0.0 * x;"),
     Mutant("craft-munk-moment-dropped", C, "(M[0] - M[1]) * u * v - M[2] * u * r", "-M[2] * u * r"),
     Mutant("craft-modulus-N_rv-on-abs-v", C, "Q[7] * ar * v", "Q[7] * av * v"),
+    # the sea and wind (issue 23) in fleet.c
+    Mutant("sea-yaw-sinc-slope-sign", C, "*slope = (cs - *value) * inverse;", "*slope = (*value - cs) * inverse;"),
+    Mutant("sea-wave-damping-dropped", C, "Y += sway_unit * i0 * (dyl * ct - my * w[1] * st);",
+           "Y += sway_unit * i0 * (0.0 * ct - my * w[1] * st);"),
+    Mutant("sea-drift-astern-added", C, "            (astern[1][0] * astern[1][0] + astern[1][1] * astern[1][1]);",
+           "            -(astern[1][0] * astern[1][0] + astern[1][1] * astern[1][1]);"),
+    Mutant("wind-gust-delay-sign", C, "speed += g[0] * cos((t - delay) * g[1] + g[2]);",
+           "speed += g[0] * cos((t + delay) * g[1] + g[2]);"),
+    Mutant("wind-moment-bracket-gamma", C, "(a[3] / a[2] - 0.18 * (fabs(gamma) - 0.5 * M_PI))",
+           "(a[3] / a[2] - 0.18 * (gamma - 0.5 * M_PI))"),
+    Mutant("sea-thread-slice-overlap", C, "environment_range(f, d, 0, (int)((long)f->n / threads), ext);",
+           "environment_range(f, d, 0, (int)((long)f->n / threads) - 1, ext);"),
     # time-varying formations (Remark 2)
     Mutant("formation-rotation-cubic-dropped", C, "- 3 * w * a * b[k]\n                - w * w * w * s0[k];",
            "- 3 * w * a * b[k];"),

@@ -23,20 +23,26 @@ from formation_mj.errors import ParameterError
 
 if TYPE_CHECKING:
     from formation_mj.dynamics.craft import Craft
+    from formation_mj.environment.exposure import HullExposure
 
 __all__ = ["EnvironmentField", "LOAD_KINDS", "hull_wave_model"]
 
 LOAD_KINDS = ("waves", "drift", "wind")
 
 
-def hull_wave_model(craft: Craft, density: float = 1025.0) -> HullWaveModel:
-    """A craft's ``HullWaveModel``: its waterline, its total surge and sway mass, its linear damping."""
+def _exposure(craft: Craft) -> HullExposure:
     if craft.exposure is None:
         raise ParameterError(f"craft {craft.name!r} has no [environment] table (draft, areas above water)",
                              field="environment")
+    return craft.exposure
+
+
+def hull_wave_model(craft: Craft, density: float = 1025.0) -> HullWaveModel:
+    """A craft's ``HullWaveModel``: its waterline, its total surge and sway mass, its linear damping."""
+    exposure = _exposure(craft)
     damping = craft.model.linear_damping_matrix()
     m = craft.model.inertia
-    return HullWaveModel(craft.length, craft.exposure.waterline_beam, craft.exposure.draft, m.m11, m.m22,
+    return HullWaveModel(craft.length, exposure.waterline_beam, exposure.draft, m.m11, m.m22,
                          max(float(damping[0, 0]), 0.0), max(float(damping[1, 1]), 0.0), density)
 
 
@@ -45,23 +51,17 @@ class EnvironmentField:
 
     def __init__(self, crafts: tuple[Craft, ...], sea: Sea | None, wind: Wind | None, seed: int):
         self.sea, self.wind, self.seed = sea, wind, seed
+        exposures = tuple(_exposure(c) for c in crafts) if sea is not None or wind is not None else ()
         self.components = sea.draw(seed) if sea is not None else None
         self.waves = WaveLoads(self.components, tuple(hull_wave_model(c) for c in crafts)) if self.components else None
         self.gusts = WindGusts.draw(wind, seed) if wind is not None else None
-        if wind is not None:
-            for craft in crafts:
-                if craft.exposure is None:
-                    raise ParameterError(f"craft {craft.name!r} has no [environment] table (draft, areas above water)",
-                                         field="environment")
-        self.wind_hulls = tuple(c.exposure.wind for c in crafts if c.exposure is not None)
+        self.wind_hulls = tuple(e.wind for e in exposures)
 
     def loads(self, t: float, q: np.ndarray, nu: np.ndarray) -> dict[str, np.ndarray]:
         """Body-frame force and moment of each kind (``LOAD_KINDS``), (M, 3) N, N (to port), N m."""
-        zero = np.zeros((len(q), 3))
-        out = {kind: zero for kind in LOAD_KINDS}
+        out = {kind: np.zeros((len(q), 3)) for kind in LOAD_KINDS}
         if self.waves is not None:
-            out["waves"] = self.waves.first_order(t, q)
-            out["drift"] = self.waves.drift(t, q)
+            out["waves"], out["drift"] = self.waves.first_order_and_drift(t, q)
         if self.gusts is not None:
             out["wind"] = self._wind(t, q, nu)
         return out

@@ -23,6 +23,7 @@ speeds by ``sqrt(lambda)``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -122,7 +123,7 @@ class WaveSpectrum:
             sigma = np.where(w <= wp, 0.07, 0.09)
             return pm * self.gamma ** np.exp(-((w - wp) ** 2) / (2.0 * sigma**2 * wp**2))
 
-    @property
+    @functools.cached_property
     def _scale(self) -> float:
         """The JONSWAP normalisation: makes m0 = Hs^2 / 16 exactly (1 for Pierson-Moskowitz)."""
         if self.kind == "pierson-moskowitz" or self.gamma == 1.0:

@@ -119,12 +119,20 @@ class WaveLoads:
 
     def first_order(self, t: float, q: np.ndarray) -> np.ndarray:
         """(M, 3) body-frame surge force N, sway force N (to port), yaw moment N m at poses q (M, 3)."""
+        return self.first_order_and_drift(t, q)[0]
+
+    def drift(self, t: float, q: np.ndarray) -> np.ndarray:
+        """(M, 3) the slowly varying drift force (Newman's approximation) at poses q, N."""
+        return self.first_order_and_drift(t, q)[1]
+
+    def first_order_and_drift(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both loads at poses q (M, 3) from one evaluation of the components' phases and headings."""
         c = self.components
         theta = c.phases(t, q[:, :2])
         cos_chi, sin_chi = self._relative(q[:, 2])
+        cos_t, sin_t = np.cos(theta), np.sin(theta)
         half = 0.5 * c.wavenumber * cos_chi * self.length  # kappa L / 2
         speed = c.frequency * c.amplitude * self.depth_mean  # velocity amplitude, m/s (M, N)
-        cos_t, sin_t = np.cos(theta), np.sin(theta)
         i0 = self.length * _sinc(half)
         j1 = 0.5 * self.length**2 * _sinc_derivative(half)
         w = c.frequency
@@ -132,7 +140,14 @@ class WaveLoads:
         sway_unit = sin_chi * speed
         sway = sway_unit * i0 * (self.sway_damping / self.length * cos_t - self.sway_mass / self.length * w * sin_t)
         yaw = sway_unit * j1 * (-self.sway_mass / self.length * w * cos_t - self.sway_damping / self.length * sin_t)
-        return np.stack([surge.sum(axis=1), sway.sum(axis=1), yaw.sum(axis=1)], axis=1)
+        first = np.stack([surge.sum(axis=1), sway.sum(axis=1), yaw.sum(axis=1)], axis=1)
+        drift = np.zeros((len(q), 3))
+        for axis, projection, size in ((0, cos_chi, self.beam), (1, sin_chi, self.length)):
+            weight = self.root_amplitude * np.abs(projection) * np.sqrt(size)  # a sqrt(c) per component
+            ahead, astern = np.where(projection > 0, weight, 0.0), np.where(projection < 0, weight, 0.0)
+            drift[:, axis] = ((ahead * cos_t).sum(axis=1) ** 2 + (ahead * sin_t).sum(axis=1) ** 2
+                              - (astern * cos_t).sum(axis=1) ** 2 - (astern * sin_t).sum(axis=1) ** 2)
+        return first, drift
 
     def mean_drift(self, theta_heading: np.ndarray) -> np.ndarray:
         """(M, 3) the mean drift force of the whole sea at headings ``theta_heading`` (M,), N."""
@@ -140,16 +155,3 @@ class WaveLoads:
         surge = (self._drift * self.beam * cos_chi * np.abs(cos_chi)).sum(axis=1)
         sway = (self._drift * self.length * sin_chi * np.abs(sin_chi)).sum(axis=1)
         return np.stack([surge, sway, np.zeros_like(surge)], axis=1)
-
-    def drift(self, t: float, q: np.ndarray) -> np.ndarray:
-        """(M, 3) the slowly varying drift force (Newman's approximation) at poses q, N."""
-        theta = self.components.phases(t, q[:, :2])
-        carrier = np.exp(1j * theta)
-        cos_chi, sin_chi = self._relative(q[:, 2])
-        out = np.zeros((len(q), 3))
-        for axis, projection, size in ((0, cos_chi, self.beam), (1, sin_chi, self.length)):
-            weight = self.root_amplitude * np.abs(projection) * np.sqrt(size)  # a sqrt(c) per component
-            ahead = (np.where(projection > 0, weight, 0.0) * carrier).sum(axis=1)
-            astern = (np.where(projection < 0, weight, 0.0) * carrier).sum(axis=1)
-            out[:, axis] = np.abs(ahead) ** 2 - np.abs(astern) ** 2
-        return out

@@ -151,7 +151,6 @@ def environment_threads() -> int:
 
 def _pack_environment(f, keep: Keeper, environment) -> None:
     """The sea's components and each hull's wave and wind parameters, or none."""
-    n = f.n
     waves = None if environment is None else environment.waves
     if waves is None:
         f.nwave = 0
@@ -166,8 +165,7 @@ def _pack_environment(f, keep: Keeper, environment) -> None:
         f.whull = keep(np.stack([length, waves.beam[:, 0], waves.surge_mass[:, 0] / length,
                                  waves.sway_mass[:, 0] / length, waves.surge_damping[:, 0] / length,
                                  waves.sway_damping[:, 0] / length, 0.5 * length**2], axis=1))
-        f.wcomp = keep(np.stack([np.broadcast_to(waves.depth_mean, (n, f.nwave)),
-                                 np.broadcast_to(waves.root_amplitude, (n, f.nwave))], axis=2))
+        f.wcomp = keep(np.stack([waves.depth_mean, waves.root_amplitude], axis=2))  # (n, nwave, 2)
     f.threads = environment_threads()
     gusts = None if environment is None else environment.gusts
     f.air = int(gusts is not None)

@@ -298,8 +298,8 @@ def _sea_overlay(scene: Scene) -> SeaOverlay | None:
         return None
     components = None if scene.sea is None else scene.sea.draw(scene.simulation.seed)
     hs = 0.0 if components is None else 4.0 * math.sqrt(components.variance)
-    footprints = [(v.type.craft.length, v.type.craft.beam) if v.type.craft is not None else (1.0, 0.5)
-                  for v in scene.vessels]
+    crafts = [v.type.craft for v in scene.vessels]  # a sea or wind is for crafts only (config.scene)
+    footprints = [(c.length, c.beam) for c in crafts if c is not None]
     return SeaOverlay(components, hs, np.array(footprints), scene.wind)
 
 
