@@ -230,7 +230,8 @@ class ClosedLoop:
         f = len(control.topology.order)
         record = {"poses": rec["poses"], "velocities": rec["velocities"], "inputs": rec["inputs"],
                   "z": rec["extra_z"], "errors": rec["extra_errors"], "references": np.full((steps + 1, f, 3), np.nan),
-                  "psi": rec["extra_psi"], "low_speed": rec["extra_low_speed"]}
+                  "psi": rec["extra_psi"], "low_speed": rec["extra_low_speed"],
+                  "sway_residual": rec["extra_sway_residual"]}
         loop = CompiledLoop(control, self.plant, record)
         for k0 in range(0, steps + 1, every):
             k1 = min(k0 + every, steps + 1)

@@ -52,7 +52,7 @@ class Trajectory:
             between hull centres, m.
         extras: the law's own diagnostics (``FollowerLaw.EXTRAS``), each (K, F, ...). The
             paper's law records ``z`` (14), ``errors`` (q_i - q_bar_i), ``psi`` (21) and
-            ``low_speed``; they are also the properties of the same names (None for
+            ``low_speed``, ``sway_residual``; they are also the properties of the same names (None for
             other laws).
     """
 
@@ -83,6 +83,11 @@ class Trajectory:
     @property
     def low_speed(self) -> np.ndarray | None:
         return self.extras.get("low_speed")
+
+    @property
+    def sway_residual(self) -> np.ndarray | None:
+        """(K, F) the residual of (12) in the paper law's reference, m/s^2 (``reference.py``)."""
+        return self.extras.get("sway_residual")
 
     @property
     def references(self) -> np.ndarray | None:

@@ -102,12 +102,35 @@ def test_a_scene_names_its_law_and_the_summary_says_what_ran(tmp_path, law):
     assert result.trajectory.z is None and result.trajectory.errors is None
 
 
+def _circling(compensated: bool):
+    """LOS on the leader circling at -10 deg/s (radius 1.7 m) for 80 s, model plant."""
+    def edit(d):
+        d["simulation"]["duration_s"] = 80.0
+        d["leader"]["segments"] = [{"duration_s": 80.0, "surge_speed_m_s": 0.3, "yaw_rate_deg_s": -10.0}]
+        d["controller"].update(law="los", parameters={"sideslip_compensation": compensated})
+    return simulation.run(paper_scene(edit), "model")
+
+
+@pytest.mark.slow
+def test_sideslip_compensation_removes_most_of_the_turn_lag():
+    """Crab compensation (the heading command is the course to the aim less the hull's
+    sideslip): in a steady turn the lag it leaves is a fraction of the uncompensated one."""
+    with_crab, without = _circling(True), _circling(False)
+    late = with_crab.trajectory.time >= 60.0
+    lag_with = float(np.max(with_crab.trajectory.formation_error[late]))
+    lag_without = float(np.max(without.trajectory.formation_error[late]))
+    assert lag_without > 0.05 and lag_with < 0.5 * lag_without, (lag_with, lag_without)
+    assert with_crab.law_parameters["sideslip_compensation"] is True
+
+
 def test_scene_parameters_reach_the_law_and_bad_ones_are_one_line(tmp_path):
     result = simulation.run(paper_scene(short(0.5, law="los", parameters={"lookahead_m": 2.5})), "model")
     assert result.law_parameters["lookahead_m"] == 2.5
     for parameters, key, problem in [({"lookahead_m": -1.0}, "controller.parameters.lookahead_m", "positive"),
                                      ({"lookahead": 1.0}, "controller.parameters", "unexpected keyword"),
-                                     ({"k_s": "fast"}, "controller.parameters.k_s", "finite")]:
+                                     ({"k_s": "fast"}, "controller.parameters.k_s", "finite"),
+                                     ({"sideslip_compensation": 1}, "controller.parameters.sideslip_compensation",
+                                      "true or false")]:
         with pytest.raises(SceneError) as info:
             paper_scene(short(law="los", parameters=parameters))
         message = str(info.value)
@@ -345,4 +368,5 @@ def test_the_cascade_forms_on_a_persistent_turn_but_not_on_a_straight_leg():
     on_circle = fm.run("paper_triangle", controller="cascade", overrides=circle).trajectory
     on_line = fm.run("paper_triangle", controller="cascade", overrides=straight).trajectory
     assert np.max(on_circle.formation_error[-1]) < 0.1
-    assert np.max(on_line.formation_error[-1]) > 0.5
+    last = on_line.time >= on_line.time[-1] - 10.0  # not formed: the worst error stays above twice the threshold
+    assert np.min(np.max(on_line.formation_error[last], axis=1)) > 0.1

@@ -123,12 +123,13 @@ def test_feasible_reference(lib, paper, low_speed, sigma, max_rate, heading, mot
     c = loop.struct
     c.low_speed, c.sigma, c.max_yaw_rate = LOW_SPEED_CODES[low_speed], sigma, max_rate
     vel, acc, jerk = (np.array(motion[k:k + 2]) * s for k, s in ((0, scale), (2, 1.0), (4, 1.0)))
-    out = np.zeros(7)
+    out = np.zeros(8)
     status = lib.fm_probe_feasible_motion(loop.pointer, vessel, heading, _ptr(vel), _ptr(acc),
                                           _ptr(jerk), _ptr(out))
     options = ReferenceOptions(low_speed=low_speed, speed_scale=sigma, max_yaw_rate=max_rate)
     try:
-        v_bar, omega, v_dot, omega_dot, active = feasible_motion(scene.models[vessel], options, heading, vel, acc, jerk)
+        v_bar, omega, v_dot, omega_dot, active, residual = feasible_motion(scene.models[vessel], options, heading,
+                                                                            vel, acc, jerk)
     except ReferenceSingularity:
         assert status == NativeStatus.SPEED_SINGULAR
         return
@@ -136,6 +137,7 @@ def test_feasible_reference(lib, paper, low_speed, sigma, max_rate, heading, mot
     expected = [*v_bar, omega, *v_dot, omega_dot]
     np.testing.assert_allclose(out[:6], expected, rtol=1e-10, atol=1e-12)
     assert bool(out[6]) == active
+    np.testing.assert_allclose(out[7], residual, rtol=1e-10, atol=1e-12)
 
 
 gain = st.floats(0.3, 4.0)
@@ -168,9 +170,9 @@ def test_one_network_step_under_every_yaw_law(lib, law, gains, law_parameters, s
         v = np.ascontiguousarray(x[:, 3:] * [0.3, 0.1, 0.3])
         t = k * scene.simulation.control_period
         tau, z, err, psi = np.zeros((3, 2)), np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2)
-        low, detail = np.zeros(2, np.uint8), ctypes.c_double(0.0)
+        low, residual, detail = np.zeros(2, np.uint8), np.zeros(2), ctypes.c_double(0.0)
         status = lib.fm_probe_network_step(loop.pointer, t, _ptr(q), _ptr(v), _ptr(tau), _ptr(z), _ptr(err),
-                                           _ptr(psi), _ptr(low), ctypes.addressof(detail))
+                                           _ptr(psi), _ptr(low), _ptr(residual), ctypes.addressof(detail))
         try:
             out_tau = python.step(t, q, v)
         except ControllerSingularity:

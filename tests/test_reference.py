@@ -55,7 +55,7 @@ def test_reference_heading_makes_the_virtual_vessel_obey_12(model):
     m = model.inertia
     for t in np.linspace(1, 29, 8):
         h = 1e-4
-        v_bar, omega, v_dot, omega_dot, active = motion(t)
+        v_bar, omega, v_dot, omega_dot, active, residual = motion(t)
         vy_fd = (motion(t + h)[0][1] - motion(t - h)[0][1]) / (2 * h)
         vx_fd = (motion(t + h)[0][0] - motion(t - h)[0][0]) / (2 * h)
         omega_fd = (motion(t + h)[1] - motion(t - h)[1]) / (2 * h)
@@ -64,7 +64,7 @@ def test_reference_heading_makes_the_virtual_vessel_obey_12(model):
         assert v_dot[1] == pytest.approx(vy_fd, abs=1e-7)
         assert v_dot[0] == pytest.approx(vx_fd, abs=1e-7)
         assert omega_dot == pytest.approx(omega_fd, rel=1e-5, abs=1e-8)
-        assert not active
+        assert not active and abs(residual) < 1e-12
 
 
 @pytest.mark.parametrize("low_speed", ["regularized", "bounded"])
@@ -82,9 +82,14 @@ def test_low_speed_rate_is_the_exact_derivative_at_low_speed(low_speed):
                     method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
     motion = lambda t: feasible_motion(POWER, opts, sol.sol(t)[0], *at(t))  # noqa: E731
     h = 1e-5
-    _, omega, _, omega_dot, active = motion(0.5)
+    v_bar, omega, _, omega_dot, active, residual = motion(0.5)
     assert active
     assert omega_dot == pytest.approx((motion(0.5 + h)[1] - motion(0.5 - h)[1]) / (2 * h), rel=1e-6)
+    # the residual is what the reference's sway acceleration asks beyond the hull's sway dynamics (12)
+    vy_fd = (motion(0.5 + h)[0][1] - motion(0.5 - h)[0][1]) / (2 * h)
+    hull = -POWER.eta * v_bar[0] * omega + POWER.sway_damping(v_bar[1])
+    assert abs(residual) > 1e-4
+    assert residual == pytest.approx(vy_fd - hull, rel=1e-6)
 
 
 def test_literal_reference_reports_zero_surge_speed():
@@ -99,27 +104,62 @@ def test_regularized_reference_is_finite_at_rest():
 
 
 @pytest.mark.parametrize("model", [LINEAR, POWER], ids=["linear", "power"])
-def test_bounded_reference_yaw_rate_never_exceeds_half_its_bound(model):
-    """|omega_bar| <= W / 2 whatever the neighbours broadcast (AM-GM on its denominator)."""
+def test_bounded_reference_yaw_rate_is_bounded_at_low_speed(model):
+    """At low speed |omega_bar| <= (W/2) sqrt(u e^u / (u + e^-u)), u = (vx_bar/sigma)^2, whatever
+    the neighbours broadcast (AM-GM on its denominator): W/2 at rest, 0.71 W up to sigma."""
     rng = np.random.default_rng(7)
-    opts = ReferenceOptions(low_speed="bounded", speed_scale=0.05, max_yaw_rate=0.8)
-    worst = 0.0
-    for _ in range(2000):
-        vel, acc, jerk = rng.normal(scale=[0.3, 5.0, 50.0])[:, None] * rng.normal(size=(3, 2))
-        _, omega, v_dot, omega_dot, _ = feasible_motion(model, opts, rng.uniform(-4, 4), vel, acc, jerk)
+    sigma, w = 0.05, 0.8
+    opts = ReferenceOptions(low_speed="bounded", speed_scale=sigma, max_yaw_rate=w)
+    worst_slow = 0.0
+    for _ in range(4000):
+        vel, acc, jerk = rng.normal(scale=[0.05, 5.0, 50.0])[:, None] * rng.normal(size=(3, 2))
+        v_bar, omega, v_dot, omega_dot, _, _ = feasible_motion(model, opts, rng.uniform(-4, 4), vel, acc, jerk)
         assert np.all(np.isfinite(v_dot)) and math.isfinite(omega_dot)
-        worst = max(worst, abs(omega))
-    assert 0.3 < worst <= 0.4 + 1e-12
+        u = (v_bar[0] / sigma) ** 2
+        assert abs(omega) <= 0.5 * w * math.sqrt(u * math.exp(u) / (u + math.exp(-u))) * (1 + 1e-12) + 1e-15
+        if u <= 1.0:
+            worst_slow = max(worst_slow, abs(omega))
+    assert 0.3 < worst_slow <= 0.71 * w
+    at_rest = feasible_motion(model, opts, 0.3, np.zeros(2), np.array([0.0, 3.0 * w]), np.zeros(2))
+    assert abs(at_rest[1]) == 0.0 and at_rest[4]
+
+
+@pytest.mark.parametrize("model", [LINEAR, POWER], ids=["linear", "power"])
+@pytest.mark.parametrize("max_yaw_rate", [0.2, 1.0])
+def test_bounded_reference_obeys_12_exactly_on_a_3_m_turn_at_1_5_m_s(model, max_yaw_rate):
+    """Issue 19: above the low-speed region the treatment leaves (12) exact, whatever
+    omega_bar is against W (here 0.5 rad/s, above W = 0.2 and below W = 1)."""
+    radius, speed = 3.0, 1.5
+    w = speed / radius
+
+    def circle(t):
+        c, s = math.cos(w * t), math.sin(w * t)
+        return (speed * np.array([-s, c]), speed * w * np.array([-c, -s]), speed * w * w * np.array([s, -c]))
+
+    bounded = ReferenceOptions(low_speed="bounded", speed_scale=0.05, max_yaw_rate=max_yaw_rate)
+    literal = ReferenceOptions(low_speed="literal")
+    sol = solve_ivp(lambda t, th: [feasible_motion(model, bounded, th[0], *circle(t))[1]], (0, 20),
+                    [math.pi / 2], method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    for t in np.linspace(0, 20, 41):
+        ours = feasible_motion(model, bounded, sol.sol(t)[0], *circle(t))
+        exact = feasible_motion(model, literal, sol.sol(t)[0], *circle(t))
+        assert ours[0][0] > 1.0 and not ours[4]
+        assert abs(ours[5]) <= 1e-14 * max(1.0, abs(exact[1]))
+        assert ours[1] == pytest.approx(exact[1], rel=1e-14, abs=1e-15)
+        assert ours[3] == pytest.approx(exact[3], rel=1e-12, abs=1e-14)
 
 
 def test_bounded_reference_is_the_feasible_one_under_way():
-    """Above a few sigma and well under W, the bounded treatment is (12) itself."""
+    """Above a few sigma the bounded treatment is (12) itself, to a relative
+    exp(-(vx/sigma)^2) (sigma^2/vx^2 + (omega/W)^2); below it changes omega_bar."""
     opts = ReferenceOptions(low_speed="bounded", speed_scale=0.05, max_yaw_rate=1.0)
     literal = ReferenceOptions(low_speed="literal")
-    args = (0.2, np.array([0.3, 0.1]), np.array([0.01, -0.02]), np.array([0.001, 0.002]))
-    ours, exact = feasible_motion(POWER, opts, *args), feasible_motion(POWER, literal, *args)
-    assert abs(exact[1]) < 0.1
-    assert ours[1] == pytest.approx(exact[1], rel=2 * exact[1] ** 2)  # (omega_bar / W)^2
-    assert not ours[4]
+    for speed in (0.1, 0.15, 0.2, 0.3):
+        args = (0.2, np.array([speed, 0.1]), np.array([0.5, -2.0]), np.array([0.001, 0.002]))
+        ours, exact = feasible_motion(POWER, opts, *args), feasible_motion(POWER, literal, *args)
+        u = (ours[0][0] / 0.05) ** 2
+        bound = math.exp(-u) * (1 / u + exact[1] ** 2)
+        assert abs(ours[1] - exact[1]) <= 1.01 * bound * abs(exact[1]) + 1e-15
+        assert ours[4] == (bound > 0.01)
     at_rest = feasible_motion(LINEAR, opts, 0.0, np.zeros(2), np.array([0.0, 1.0]), np.zeros(2))
     assert at_rest[1] == 0.0 and at_rest[4] and abs(at_rest[3]) < math.inf

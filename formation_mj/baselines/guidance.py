@@ -11,8 +11,12 @@ Delta, m) and
     psi_d = atan2(a - p),   u_d = max(0, |v_t| + k_s e.t) * max(cos(theta - psi_d), 0),
 
 so the follower speeds up while its slot is ahead and slows while it has overshot; with
-a target at rest it aims at the slot itself with ``u_d = k_s |e|``. Autopilots on the
-nominal model (feedback linearising, as the leader's):
+a target at rest it aims at the slot itself with ``u_d = k_s |e|``. With sideslip (crab)
+compensation (``sideslip_compensation``, on by default; Fossen 2011, sec. 10.3.2) the
+heading command is the course to the aim minus the hull's measured sideslip
+``beta = atan2(vy, vx)``, so that the velocity, not the bow, points at the aim: a hull
+that turns slides outwards, and without it the follower lags its slot in every turn.
+Autopilots on the nominal model (feedback linearising, as the leader's):
 
     tau1 = k_u (u_d - vx) - f_x(v),
     tau2 = r_t - f_omega(v) - k_psi wrap(theta - psi_d) - k_r (omega - r_t),
@@ -46,20 +50,26 @@ class LineOfSightGuidance(FollowerLaw):
     Parameters (scene ``[controller.parameters]``), all positive:
         lookahead_m: Delta, m.  k_s: along-track speed gain, 1/s.  k_u: surge gain, 1/s.
         k_psi: heading stiffness, 1/s^2.  k_r: yaw-rate damping, 1/s.
-        speed_floor_m_s: below this target speed the target is treated as at rest, m/s.
+        speed_floor_m_s: below this target speed the target is treated as at rest, m/s
+        (and below it the hull's own speed gives no sideslip).
+        sideslip_compensation: subtract the hull's sideslip from the heading command (bool).
     Extras: ``guidance`` (along-track e.t m, cross-track m, desired heading psi_d rad).
     """
 
     EXTRAS = {"guidance": (3,)}
 
     def __init__(self, setup: FollowerSetup, lookahead_m: float = 1.0, k_s: float = 0.5, k_u: float = 2.0,
-                 k_psi: float = 4.0, k_r: float = 4.0, speed_floor_m_s: float = 0.02):
+                 k_psi: float = 4.0, k_r: float = 4.0, speed_floor_m_s: float = 0.02,
+                 sideslip_compensation: bool = True):
         super().__init__(setup)
         self.gains = {"lookahead_m": lookahead_m, "k_s": k_s, "k_u": k_u, "k_psi": k_psi, "k_r": k_r,
                       "speed_floor_m_s": speed_floor_m_s}
         for name, value in self.gains.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
                 raise ParameterError(f"must be a positive finite number, got {value!r}", field=name)
+        if not isinstance(sideslip_compensation, bool):
+            raise ParameterError(f"must be true or false, got {sideslip_compensation!r}", field="sideslip_compensation")
+        self.sideslip_compensation = sideslip_compensation
         self.weights, self.constant = slot_offsets(setup.links)
         self._guidance = np.zeros(3)
 
@@ -81,7 +91,7 @@ class LineOfSightGuidance(FollowerLaw):
         else:  # a target at rest: aim at the slot itself
             aim, along, cross = e, float(math.hypot(e[0], e[1])), 0.0
             target_speed, r_t = g["k_s"] * along, 0.0
-        psi_d = math.atan2(aim[1], aim[0])
+        psi_d = math.atan2(aim[1], aim[0]) - self._sideslip(obs.velocity)
         heading_error = math.remainder(obs.heading - psi_d, 2 * math.pi)
         u_d = target_speed * max(math.cos(heading_error), 0.0)
         f = body_acceleration(self.setup.model, obs.velocity)
@@ -90,8 +100,15 @@ class LineOfSightGuidance(FollowerLaw):
         self._guidance = np.array([along, cross, psi_d])
         return tau1, tau2
 
+    def _sideslip(self, velocity: np.ndarray) -> float:
+        """beta = atan2(vy, vx), rad, where compensated and the hull moves faster than the floor; else 0."""
+        vx, vy = float(velocity[0]), float(velocity[1])
+        if not self.sideslip_compensation or math.hypot(vx, vy) <= self.gains["speed_floor_m_s"]:
+            return 0.0
+        return math.atan2(vy, vx)
+
     def extras(self) -> dict:
         return {"guidance": self._guidance}
 
     def parameters(self) -> dict:
-        return dict(self.gains)
+        return {**self.gains, "sideslip_compensation": self.sideslip_compensation}

@@ -266,10 +266,11 @@ class PaperLaw(FollowerLaw):
     of Section II-D and the follower controller above, with gains ``gains``.
 
     Extras recorded per instant: ``z`` (14), ``errors`` (q_i - q_bar_i, m, m, rad), ``psi``
-    (21), ``low_speed`` (whether the reference's low-speed treatment was active).
+    (21), ``low_speed`` (whether the reference's low-speed treatment was active) and
+    ``sway_residual`` (the residual of (12), m/s^2: the reference's infeasibility).
     """
 
-    EXTRAS = {"z": (3,), "errors": (3,), "psi": (), "low_speed": ()}
+    EXTRAS = {"z": (3,), "errors": (3,), "psi": (), "low_speed": (), "sway_residual": ()}
     EXTRA_TYPES = {"low_speed": bool}
 
     def __init__(self, setup: FollowerSetup, gains: Gains = Gains()):
@@ -296,7 +297,8 @@ class PaperLaw(FollowerLaw):
         o = self.last
         if o is None:
             return {}
-        return {"z": o.z, "errors": o.error, "psi": o.psi, "low_speed": o.reference.low_speed_active}
+        return {"z": o.z, "errors": o.error, "psi": o.psi, "low_speed": o.reference.low_speed_active,
+                "sway_residual": o.reference.sway_residual}
 
     def parameters(self) -> dict:
         return paper_parameters(self.gains)

@@ -17,18 +17,22 @@ and raises ``ReferenceSingularity`` at zero; ``"regularized"`` replaces ``1/vx_b
 ``vx_bar / (vx_bar^2 + sigma^2)``; ``"bounded"`` (the default) writes
 ``omega_bar = n vx_bar / D`` with ``n = (f_y^D(vy_bar) - a_y) / (eta - 1)`` and
 
-    D = vx_bar^2 + sigma^2 exp(-vx_bar^2 / sigma^2) + (n / W)^2,
+    D = vx_bar^2 + F (sigma^2 + (n / W)^2),    F = exp(-vx_bar^2 / sigma^2),
 
-``W = ReferenceOptions.max_yaw_rate`` (rad/s). Then ``|omega_bar| <= W / 2`` and
-``|d omega_bar / d vx_bar| <= W / (2 sigma)`` whatever the neighbours do, where the
-"regularized" form grows like ``n / sigma^2`` (``omega_bar_dot`` in the hundreds of rad/s^2
-while a neighbour's transient mixes into a reference at rest); the sigma term vanishes
-faster than any power above a few sigma, and the W term changes omega_bar by a
-relative ``(omega_bar / W)^2``. A treatment is reported *active* while it changes
-omega_bar by more than 1 %. The reference derivatives passed on to the
-controller are always the exact derivatives of the reference actually generated, so the
-reduced error dynamics (20) hold exactly either way; the regularisation only makes the
-reference momentarily infeasible for the vessel while it is active.
+``W = ReferenceOptions.max_yaw_rate`` (rad/s). Both terms fade with speed, so (12) is
+exact up to a relative ``F (sigma^2 / vx_bar^2 + (omega_exact / W)^2)`` (below 1e-10
+above 5 sigma, whatever omega_bar is): the treatment bounds the yaw rate only where the
+speed is low. There ``|omega_bar| <= W / 2`` at ``vx_bar = 0`` and ``<= 0.71 W`` for
+``|vx_bar| <= sigma`` (AM-GM on D), where the "regularized" form grows like ``n / sigma``
+(``omega_bar_dot`` in the hundreds of rad/s^2 while a neighbour's transient mixes into a
+reference at rest). A treatment is reported *active* while it changes omega_bar by more
+than 1 %, and its size as the residual of (12),
+``r = (eta - 1) vx_bar omega_bar - (f_y^D(vy_bar) - a_y)`` (m/s^2): the sway acceleration
+the reference asks of the hull beyond what its sway dynamics give (zero where feasible).
+The reference derivatives passed on to the controller are always the exact derivatives
+of the reference actually generated, so the reduced error dynamics (20) hold exactly
+either way; the treatment only makes the reference infeasible for the vessel, by r,
+while it is active.
 
 ``theta_bar`` is advanced between control instants by a second-order Taylor step
 ``theta_bar += h*omega_bar + h^2/2*omega_bar_dot``.
@@ -63,7 +67,7 @@ class ReferenceOptions:
     low_speed: Literal["literal", "regularized", "bounded"] = "bounded"
     speed_scale: float = 0.05  # sigma of the regularised division, m/s
     initial_heading: Literal["neighbours", "own", "motion"] = "neighbours"
-    max_yaw_rate: float = 1.0  # W of the "bounded" treatment, rad/s
+    max_yaw_rate: float = 1.0  # W of the "bounded" treatment, rad/s (|omega_bar| <= W/2 at rest)
 
     def __post_init__(self) -> None:
         if self.low_speed not in LOW_SPEED:
@@ -90,6 +94,7 @@ class Reference:
         omega_rate: omega_bar_dot, rad/s^2.
         world_velocity: p_bar_dot, m/s, shape (2,).
         low_speed_active: whether the low-speed treatment changed omega_bar by > 1 %.
+        sway_residual: the residual of (12), m/s^2 (module docstring; 0 where feasible).
     """
 
     position_error: np.ndarray
@@ -100,6 +105,7 @@ class Reference:
     omega_rate: float
     world_velocity: np.ndarray
     low_speed_active: bool
+    sway_residual: float = 0.0
 
 
 def feasible_motion(
@@ -109,11 +115,12 @@ def feasible_motion(
     velocity: np.ndarray,
     acceleration: np.ndarray,
     jerk: np.ndarray,
-) -> tuple[np.ndarray, float, np.ndarray, float, bool]:
+) -> tuple[np.ndarray, float, np.ndarray, float, bool, float]:
     """Body-frame reference motion from theta_bar and the world-frame derivatives of p_bar.
 
     Returns:
-        ``(v_bar (2,), omega_bar, v_bar_dot (2,), omega_bar_dot, low_speed_active)``.
+        ``(v_bar (2,), omega_bar, v_bar_dot (2,), omega_bar_dot, low_speed_active,
+        sway_residual)``, the last the residual of (12) in m/s^2.
 
     Raises:
         ReferenceSingularity: literal treatment and vx_bar == 0.
@@ -131,15 +138,17 @@ def feasible_motion(
         n = k * numerator
         fade = math.exp(-vx * vx / sigma2)
         w2 = options.max_yaw_rate**2
-        den = vx * vx + sigma2 * fade + n * n / w2
+        low = sigma2 + n * n / w2
+        den = vx * vx + fade * low
         omega = n * vx / den
-        active = (den - vx * vx) / den > LOW_SPEED_ACTIVE_FRACTION
+        active = fade * low / den > LOW_SPEED_ACTIVE_FRACTION
         vx_dot = omega * vy + ax
         vy_dot = -omega * vx + ay
         n_dot = k * (model.sway_damping_slope(vy) * vy_dot - (-omega * ax + jy))
-        den_dot = 2.0 * vx * vx_dot * (1.0 - fade) + 2.0 * n * n_dot / w2
+        den_dot = 2.0 * vx * vx_dot * (1.0 - fade * low / sigma2) + 2.0 * fade * n * n_dot / w2
         omega_dot = ((n_dot * vx + n * vx_dot) * den - n * vx * den_dot) / (den * den)
-        return np.array([vx, vy]), omega, np.array([vx_dot, vy_dot]), omega_dot, active
+        residual = (model.eta - 1.0) * vx * omega - numerator
+        return np.array([vx, vy]), omega, np.array([vx_dot, vy_dot]), omega_dot, active, residual
     if options.low_speed == "literal":
         if vx == 0.0:
             raise ReferenceSingularity(SPEED_SINGULARITY)
@@ -153,7 +162,8 @@ def feasible_motion(
     vy_dot = -omega * vx + ay
     numerator_dot = model.sway_damping_slope(vy) * vy_dot - (-omega * ax + jy)
     omega_dot = k * (numerator_dot * gain + numerator * gain_slope * vx_dot)
-    return np.array([vx, vy]), omega, np.array([vx_dot, vy_dot]), omega_dot, active
+    residual = (model.eta - 1.0) * vx * omega - numerator
+    return np.array([vx, vy]), omega, np.array([vx_dot, vy_dot]), omega_dot, active, residual
 
 
 class ReferenceGenerator:
@@ -196,11 +206,11 @@ class ReferenceGenerator:
             jerk = jerk + w @ offsets[:, 3]
         if self.heading is None:
             self.heading = self._initial_heading(own_heading, messages, velocity, acceleration)
-        v_bar, omega, v_dot, omega_dot, active = feasible_motion(
+        v_bar, omega, v_dot, omega_dot, active, residual = feasible_motion(
             self.model, self.options, self.heading, velocity, acceleration, jerk
         )
         self._last = (omega, omega_dot)
-        return Reference(error, self.heading, v_bar, omega, v_dot, omega_dot, velocity, active)
+        return Reference(error, self.heading, v_bar, omega, v_dot, omega_dot, velocity, active, residual)
 
     def advance(self, h: float) -> None:
         """Integrate theta_bar over one control period ``h`` (s) after an update."""

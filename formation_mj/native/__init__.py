@@ -206,7 +206,7 @@ def _declare_probes(lib: ctypes.CDLL) -> None:
         "fm_probe_body_acceleration": (None, [p, i, p, p]), "fm_probe_jacobian": (None, [p, i, p, p]),
         "fm_probe_disturbance": (None, [p, d, p]), "fm_probe_targets": (None, [p, d, p]),
         "fm_probe_broadcast": (None, [p, i, d, p, p, p]), "fm_probe_feasible_motion": (i, [p, i, d, p, p, p, p]),
-        "fm_probe_network_step": (i, [p, d] + [p] * 8),
+        "fm_probe_network_step": (i, [p, d] + [p] * 9),
         "fm_uniform": (d, [ctypes.c_uint64] * 4), "fm_normal": (d, [ctypes.c_uint64] * 4),
     }
     for name, (restype, argtypes) in signatures.items():

@@ -493,7 +493,7 @@ static double lift(double angle, double near) { return near + remainder(angle - 
 // reference.feasible_motion; returns FM_SPEED_SINGULAR under the literal treatment at vx_bar == 0
 static int feasible_motion(const fm_loop* c, int i, double heading, const double vel[2], const double acc[2],
                            const double jerk[2], double vbar[2], double* omega, double vdot[2],
-                           double* omega_dot, int* active) {
+                           double* omega_dot, int* active, double* residual) {
   double cs = cos(heading), sn = sin(heading);
   double vx = cs * vel[0] + sn * vel[1], vy = -sn * vel[0] + cs * vel[1];
   double ax = cs * acc[0] + sn * acc[1], ay = -sn * acc[0] + cs * acc[1];
@@ -507,12 +507,12 @@ static int feasible_motion(const fm_loop* c, int i, double heading, const double
   double numerator = sway - ay, vx_dot, vy_dot;
   if (c->low_speed == FM_SPEED_bounded) {
     double n = k * numerator, fade = exp(-vx * vx / sigma2), w2 = c->max_yaw_rate * c->max_yaw_rate;
-    double den = vx * vx + sigma2 * fade + n * n / w2;
+    double low = sigma2 + n * n / w2, den = vx * vx + fade * low;
     *omega = n * vx / den;
-    *active = (den - vx * vx) / den > 0.01;  // reference.LOW_SPEED_ACTIVE_FRACTION
+    *active = fade * low / den > 0.01;  // reference.LOW_SPEED_ACTIVE_FRACTION
     vx_dot = *omega * vy + ax, vy_dot = -*omega * vx + ay;
     double n_dot = k * (slope * vy_dot - (-*omega * ax + jy));
-    double den_dot = 2.0 * vx * vx_dot * (1.0 - fade) + 2.0 * n * n_dot / w2;
+    double den_dot = 2.0 * vx * vx_dot * (1.0 - fade * low / sigma2) + 2.0 * fade * n * n_dot / w2;
     *omega_dot = ((n_dot * vx + n * vx_dot) * den - n * vx * den_dot) / (den * den);
   } else {
     if (c->low_speed == FM_SPEED_literal) {
@@ -529,6 +529,7 @@ static int feasible_motion(const fm_loop* c, int i, double heading, const double
     *omega_dot = k * (numerator_dot * gain + numerator * gain_slope * vx_dot);
   }
   vbar[0] = vx, vbar[1] = vy, vdot[0] = vx_dot, vdot[1] = vy_dot;
+  *residual = (m[0] / m[1] - 1.0) * vx * *omega - numerator;
   return FM_OK;
 }
 
@@ -544,13 +545,16 @@ typedef struct {
   double error[2], vel[2], acc[2], jerk[2];  // the position error (8) and p_bar's derivatives
   double th_bar, vbar[2], wb, vbd[2], wbd;   // theta_bar, and feasible_motion's (12)-(13)
   int active;                                // the low-speed treatment was active
+  double residual;                           // and the residual of (12) it left, m/s^2
   double z[3], psi, drift[2];                // z (14), Psi (21), tau - u of (18)-(19)
 } follower_instant;
 
-// This instant's outputs: tau (n, 2), and the record's rows z, errors (nf, 3), psi, low_speed (nf,)
+// This instant's outputs: tau (n, 2), and the record's rows z, errors (nf, 3), psi, low_speed,
+// sway_residual (nf,)
 typedef struct {
   double *tau, *z, *err, *psi;
   unsigned char* low;
+  double* res;
 } instant_out;
 
 // formation.link_offsets for link l: d_ij(t) and its three derivatives, (4, 2) (Remark 2)
@@ -615,7 +619,7 @@ static int reference_update(fm_loop* c, follower_instant* st) {
   if (!c->theta_set[f]) c->theta_bar[f] = initial_heading(c, st), c->theta_set[f] = 1;
   st->th_bar = c->theta_bar[f];
   if (feasible_motion(c, st->i, st->th_bar, st->vel, st->acc, st->jerk, st->vbar, &st->wb, st->vbd, &st->wbd,
-                      &st->active))
+                      &st->active, &st->residual))
     return FM_SPEED_SINGULAR;
   c->last[2 * f] = st->wb, c->last[2 * f + 1] = st->wbd;
   return FM_OK;
@@ -699,7 +703,7 @@ static void advance_reference(fm_loop* c, const follower_instant* st) {
   c->theta_bar[f] += h * wb + 0.5 * h * h * wbd;
 }
 
-// controller.PaperLaw.extras: follower f's row of the record's z, errors, psi and low_speed
+// controller.PaperLaw.extras: follower f's row of the record's z, errors, psi, low_speed, sway_residual
 static void write_row(const follower_instant* st, const instant_out* out) {
   int f = st->f;
   for (int k = 0; k < 3; k++) out->z[3 * f + k] = st->z[k];
@@ -707,6 +711,7 @@ static void write_row(const follower_instant* st, const instant_out* out) {
   err[0] = st->error[0], err[1] = st->error[1], err[2] = st->heading - st->th_bar;
   out->psi[f] = st->psi;
   out->low[f] = (unsigned char)st->active;
+  out->res[f] = st->residual;
 }
 
 // controller.FollowerController.step for one follower: its tau and record row; returns a status
@@ -764,13 +769,13 @@ static void degrade(fm_loop* c, int l, int j, double msg[FM_MSG], double rel[2])
 
 // network.NetworkController.step: tau (n, 2) from q (n, 3) and body v (n, 3)
 static int network_step(fm_loop* c, double t, const double* q, const double* v, double* tau, double* z,
-                        double* err, double* psi, unsigned char* low, double* detail) {
+                        double* err, double* psi, unsigned char* low, double* res, double* detail) {
   int n = c->n;
   double now[FM_MSG * n], msgs[FM_MSG * n];
   int has_now[n];
   memset(has_now, 0, sizeof(int) * n);
   memset(now, 0, sizeof(double) * FM_MSG * n);
-  instant_out out = {tau, z, err, psi, low};
+  instant_out out = {tau, z, err, psi, low, res};
   int L = c->leader;
   autopilot(c, t, q[3 * L + 2], v + 3 * L, tau + 2 * L);
   broadcast(c, L, q[3 * L + 2], v + 3 * L, tau + 2 * L, now + FM_MSG * L);
@@ -861,11 +866,13 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
     double* tau = r->inputs + (long)k * n * 2;
     memset(tau, 0, sizeof(double) * 2 * n);
     int status = network_step(c, t, q, v, tau, r->z + (long)k * nf * 3, r->errors + (long)k * nf * 3,
-                              r->psi + (long)k * nf, r->low_speed + (long)k * nf, detail);
+                              r->psi + (long)k * nf, r->low_speed + (long)k * nf, r->sway_residual + (long)k * nf,
+                              detail);
     if (status) {  // like the Python loop: this instant's state is recorded, nothing computed from it
       for (int j = 0; j < 2 * n; j++) tau[j] = NAN;
       for (int j = 0; j < 3 * nf; j++) r->z[(long)k * nf * 3 + j] = r->errors[(long)k * nf * 3 + j] = NAN;
-      for (int j = 0; j < nf; j++) r->psi[(long)k * nf + j] = NAN, r->low_speed[(long)k * nf + j] = 0;
+      for (int j = 0; j < nf; j++)
+        r->psi[(long)k * nf + j] = r->sway_residual[(long)k * nf + j] = NAN, r->low_speed[(long)k * nf + j] = 0;
       return status;
     }
     for (int f = 0; f < nf; f++)
@@ -977,16 +984,16 @@ void fm_probe_broadcast(const fm_loop* c, int i, double heading, const double v[
   broadcast(c, i, heading, v, tau, msg);
 }
 
-// out: vx_bar, vy_bar, omega_bar, vx_bar_dot, vy_bar_dot, omega_bar_dot, active; returns a status
+// out: vx_bar, vy_bar, omega_bar, vx_bar_dot, vy_bar_dot, omega_bar_dot, active, residual; returns a status
 int fm_probe_feasible_motion(const fm_loop* c, int i, double heading, const double vel[2], const double acc[2],
-                             const double jerk[2], double out[7]) {
+                             const double jerk[2], double out[8]) {
   int active = 0;
-  int status = feasible_motion(c, i, heading, vel, acc, jerk, out, out + 2, out + 3, out + 5, &active);
+  int status = feasible_motion(c, i, heading, vel, acc, jerk, out, out + 2, out + 3, out + 5, &active, out + 7);
   out[6] = active;
   return status;
 }
 
 int fm_probe_network_step(fm_loop* c, double t, const double* q, const double* v, double* tau, double* z,
-                          double* err, double* psi, unsigned char* low, double* detail) {
-  return network_step(c, t, q, v, tau, z, err, psi, low, detail);
+                          double* err, double* psi, unsigned char* low, double* res, double* detail) {
+  return network_step(c, t, q, v, tau, z, err, psi, low, res, detail);
 }

@@ -173,7 +173,8 @@
   FIELD(OUT_DOUBLE, errors)     /* (K, nf, 3) */ \
   FIELD(OUT_DOUBLE, references) /* (K, nf, 3) */ \
   FIELD(OUT_DOUBLE, psi)        /* (K, nf) */ \
-  FIELD(OUT_BYTE, low_speed)    /* (K, nf) */
+  FIELD(OUT_BYTE, low_speed)    /* (K, nf) */ \
+  FIELD(OUT_DOUBLE, sway_residual) /* (K, nf) the residual of (12), m/s^2 */
 
 // What fm_run returns (simulation.NativeStatus)
 #define FM_STATUS(CODE) \

@@ -124,6 +124,15 @@ def _ultimate(time: np.ndarray, error: np.ndarray, threshold: float, diverged: b
     return out
 
 
+def _residual_peak(residual: np.ndarray | None, i: int) -> float | None:
+    """Follower i's largest residual of (12) (m/s^2), the size of its reference's infeasibility;
+    None where the law records none (other laws, records made before it was recorded)."""
+    if residual is None:
+        return None
+    column = residual[:, i]
+    return _finite(float(np.nanmax(np.abs(column)))) if np.isfinite(column).any() else None
+
+
 def _thruster_summary(thrusters, name: str) -> dict:
     """A craft's busiest thruster: its saturated time (s) and activity (rad/s^2); {} for the paper's hulls."""
     report = (thrusters or {}).get(name)
@@ -161,6 +170,7 @@ def summarize(result: RunResult) -> dict:
             "peak_yaw_moment_nm": None if held2 is None else held2 * model.inertia.m33,
             "low_speed_active_s": (None if traj.low_speed is None
                                    else float(np.count_nonzero(traj.low_speed[:, i]) * sim.control_period)),
+            "reference_sway_residual_max_m_s2": _residual_peak(traj.sway_residual, i),
             "saturated_s": float(np.count_nonzero(saturated[:, j]) * sim.control_period),
             **_second_half(traj.time, err),
             **_ultimate(traj.time, err, sim.settle_threshold, result.diverged),
