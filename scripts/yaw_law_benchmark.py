@@ -57,6 +57,12 @@ def _peaks(summary: dict) -> dict[str, float]:
             for key in ("peak_abs_tau1", "peak_abs_tau2", "peak_applied_abs_tau1", "peak_applied_abs_tau2")}
 
 
+def _ultimate(summary: dict) -> float:
+    """The worst follower's largest error over the last window (``ultimate_window_s``), m; nan if diverged."""
+    values = [f["max_error_last_window_m"] for f in summary["followers"].values()]
+    return math.nan if summary["diverged"] or None in values else max(values)
+
+
 def random_start(job: tuple[str, bool, int, int | None]) -> dict:
     """One random start: settle time (None: not settled by 120 s), divergence, peaks."""
     from formation_mj import simulation
@@ -70,7 +76,7 @@ def random_start(job: tuple[str, bool, int, int | None]) -> dict:
     summary = metrics.summarize(simulation.run(campaign.scene(campaign.run(index)), campaign.plant))
     settle = None if summary["diverged"] else summary["formation_settle_time_s"]
     return {"law": law, "limited": limited, "index": index, "settle": settle, "diverged": summary["diverged"],
-            **_peaks(summary)}
+            "ultimate": _ultimate(summary), **_peaks(summary)}
 
 
 def fleet(job: tuple[str, str]) -> dict:
@@ -115,6 +121,7 @@ def paper(law: str) -> dict:
 
     return {"law": law, "settle": native["formation_settle_time_s"], "diverged": native["diverged"],
             "fluid_final": [f["final_position_error_m"] for f in fluid["followers"].values()],
+            "fluid_last": [f["max_error_last_window_m"] for f in fluid["followers"].values()],
             "native_python": deviation("native", "python"), "native_model": deviation("native", "model"),
             "python_model": deviation("python", "model")}
 
@@ -139,8 +146,9 @@ def _peak(rows: list[dict], key: str) -> str:
 
 def start_table(rows: list[dict]) -> str:
     out = ["| yaw law | limits | settled <= 60 s | settled <= 120 s | diverged | settle median / worst (s) "
+           "| ultimate error median / worst (m) "
            "| peak abs(tau1) median / worst, commanded (applied) | peak abs(tau2) median / worst, commanded (applied) |",
-           "|---|---|---|---|---|---|---|---|"]
+           "|---|---|---|---|---|---|---|---|---|"]
     for law in LAWS:
         for limited in (False, True):
             group = [r for r in rows if r["law"] == law and r["limited"] == limited]
@@ -152,7 +160,7 @@ def start_table(rows: list[dict]) -> str:
             tau2 = _peak(group, "peak_abs_tau2") + (f" ({_peak(group, 'peak_applied_abs_tau2')})" if limited else "")
             out.append(f"| {law} | {'30 N / 5 N m' if limited else 'none'} | {_share(settles, 60)} | "
                        f"{_share(settles, 120)} | {sum(r['diverged'] for r in group)} | {median} / {worst} | "
-                       f"{tau1} | {tau2} |")
+                       f"{_peak(group, 'ultimate')} | {tau1} | {tau2} |")
     return "\n".join(out)
 
 
@@ -167,11 +175,12 @@ def fleet_table(rows: list[dict]) -> str:
 
 
 def paper_table(rows: list[dict]) -> str:
-    out = ["| yaw law | paper scene settles (s) | mujoco-fluid final error v1 / v2 (m) "
+    out = ["| yaw law | paper scene settles (s) | mujoco-fluid final / largest over the last 20 s, v1; v2 (m) "
            "| max position difference native-python / native-model / python-model (m) |", "|---|---|---|---|"]
     for r in rows:
         settle = "diverged" if r["diverged"] else ("never" if r["settle"] is None else f"{r['settle']:.2f}")
-        fluid = " / ".join("-" if e is None else f"{e:.3f}" for e in r["fluid_final"])
+        show = lambda e: "-" if e is None else f"{e:.3f}"  # noqa: E731
+        fluid = "; ".join(f"{show(a)} / {show(b)}" for a, b in zip(r["fluid_final"], r["fluid_last"]))
         dev = " / ".join(f"{r[k]:.1e}" for k in ("native_python", "native_model", "python_model"))
         out.append(f"| {r['law']} | {settle} | {fluid} | {dev} |")
     return "\n".join(out)
