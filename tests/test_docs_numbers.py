@@ -7,14 +7,14 @@ run; the filled sentence must appear in the document word for word.
 
 from __future__ import annotations
 
+import importlib.util
+
 import pytest
 
 from formation_mj import simulation
 from formation_mj.config.scene import load_scene
 from formation_mj.outputs import metrics
 from helpers import PAPER_SCENE, ROOT
-
-LITERAL = ('controller.yaw_law="literal"',)
 
 
 def _summary(overrides=(), plant="mujoco", engine=None) -> dict:
@@ -49,12 +49,24 @@ def test_the_paper_scene_numbers_in_findings_and_the_yaw_law_table(default):
     _assert_in("BENCHMARKS.md", f"identical settle time ({default['formation_settle_time_s']:.2f} s)")
 
 
+def _script(name: str):
+    """A module of scripts/ (not a package), imported by path."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.mark.slow
-def test_the_literal_laws_settle_times_on_each_engine_and_plant():
-    native = _summary(LITERAL, engine="native")["formation_settle_time_s"]
-    python = _summary(LITERAL, engine="python")["formation_settle_time_s"]
-    model = _summary(LITERAL, plant="model")["formation_settle_time_s"]
+def test_the_literal_laws_settle_times_over_reasonable_settings():
+    """scripts/literal_spread.py's table is in findings.md as printed, and the sentences
+    quoting its first three rows (engines and plants) agree with it."""
+    spread = _script("literal_spread")
+    rows = spread.settle_times()
+    for line in spread.report(rows).splitlines():
+        if line.strip():
+            _assert_in("docs/findings.md", line)
+    native, python, model = (settle for _, settle, _ in rows[:3])
     _assert_in("docs/findings.md", f"settles this scene in {native:.1f} s on the native engine, {python:.1f} s on the "
                                    f"Python engine and {model:.1f} s on the model plant")
-    _assert_in("docs/findings.md", f"not reproducible to better than {round(max(native, python, model) - min(native, python, model)):d} s")
     _assert_in("docs/yaw-law.md", f"| literal | {native:.2f} |")

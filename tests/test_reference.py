@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from formation_mj.control.broadcast import make_broadcast
-from formation_mj.control.reference import ReferenceOptions, ReferenceSingularity, feasible_motion
+from formation_mj.control.reference import ReferenceOptions, ReferenceSingularity, feasible_motion, turning_limit
 from formation_mj.dynamics.vessel import derivative
 from test_vessel import LINEAR, POWER
 
@@ -125,10 +125,11 @@ def test_bounded_reference_yaw_rate_is_bounded_at_low_speed(model):
 
 
 @pytest.mark.parametrize("model", [LINEAR, POWER], ids=["linear", "power"])
-@pytest.mark.parametrize("max_yaw_rate", [0.2, 1.0])
+@pytest.mark.parametrize("max_yaw_rate", [1.0, 3.0])
 def test_bounded_reference_obeys_12_exactly_on_a_3_m_turn_at_1_5_m_s(model, max_yaw_rate):
-    """Issue 19: above the low-speed region the treatment leaves (12) exact, whatever
-    omega_bar is against W (here 0.5 rad/s, above W = 0.2 and below W = 1)."""
+    """Issue 19: above the low-speed region the treatment leaves (12) exact wherever the
+    hull can turn as asked: here 0.5 rad/s once the reference heading's transient from
+    the bow's heading (up to 1.7 rad/s) has passed, within 0.75 W."""
     radius, speed = 3.0, 1.5
     w = speed / radius
 
@@ -140,7 +141,7 @@ def test_bounded_reference_obeys_12_exactly_on_a_3_m_turn_at_1_5_m_s(model, max_
     literal = ReferenceOptions(low_speed="literal")
     sol = solve_ivp(lambda t, th: [feasible_motion(model, bounded, th[0], *circle(t))[1]], (0, 20),
                     [math.pi / 2], method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
-    for t in np.linspace(0, 20, 41):
+    for t in np.linspace(10 if max_yaw_rate < 2.0 else 0, 20, 41):
         ours = feasible_motion(model, bounded, sol.sol(t)[0], *circle(t))
         exact = feasible_motion(model, literal, sol.sol(t)[0], *circle(t))
         assert ours[0][0] > 1.0 and not ours[4]
@@ -149,13 +150,40 @@ def test_bounded_reference_obeys_12_exactly_on_a_3_m_turn_at_1_5_m_s(model, max_
         assert ours[3] == pytest.approx(exact[3], rel=1e-12, abs=1e-14)
 
 
+def test_turning_limit_keeps_rates_below_its_knee_and_is_smooth_and_bounded_beyond():
+    limit = 0.8
+    for rate in (-0.6, -0.1, 0.0, 0.25, 0.6):
+        assert turning_limit(rate, limit) == (rate, 1.0)
+    rates = np.linspace(-20.0, 20.0, 40001)
+    values = np.array([turning_limit(r, limit)[0] for r in rates])
+    slopes = np.array([turning_limit(r, limit)[1] for r in rates])
+    assert np.all(np.abs(values) <= limit) and np.all(np.abs(values) <= np.abs(rates) + 1e-15)
+    assert np.all(np.diff(values) >= 0) and np.all(np.diff(values)[np.abs(rates[1:]) < 2.0] > 0)  # monotone
+    np.testing.assert_allclose(np.gradient(values, rates), slopes, atol=5e-5)  # central differences, h = 1 mrad/s
+    second = np.gradient(slopes, rates)  # C^2: the slope's derivative is continuous at the knee, 0.75 limit
+    edge = np.argmin(np.abs(rates - 0.6))
+    assert abs(second[edge + 3]) < 0.5 and abs(second[edge - 3]) < 1e-12  # a jump would be ~ 1 / (0.25 limit) = 5
+
+
+def test_bounded_reference_is_bounded_by_the_turning_limit_at_any_speed():
+    opts = ReferenceOptions(low_speed="bounded", speed_scale=0.05, max_yaw_rate=0.2)
+    literal = ReferenceOptions(low_speed="literal")
+    for speed in (0.5, 1.5, 5.0):  # a 3 m turn at each speed: 0.17 to 1.7 rad/s asked
+        w = speed / 3.0
+        args = (0.0, np.array([speed, 0.0]), np.array([0.0, speed * w]), np.array([-speed * w * w, 0.0]))
+        ours, exact = feasible_motion(POWER, opts, *args), feasible_motion(POWER, literal, *args)
+        assert abs(ours[1]) <= 0.2 and abs(ours[1]) <= abs(exact[1])
+        assert ours[4] and abs(exact[1]) > 0.15  # active: the limit bends what (12) asks
+        assert (abs(ours[5]) > 1e-6) == ours[4]
+
+
 def test_bounded_reference_is_the_feasible_one_under_way():
     """Above a few sigma the bounded treatment is (12) itself, to a relative
     exp(-(vx/sigma)^2) (sigma^2/vx^2 + (omega/W)^2); below it changes omega_bar."""
     opts = ReferenceOptions(low_speed="bounded", speed_scale=0.05, max_yaw_rate=1.0)
     literal = ReferenceOptions(low_speed="literal")
     for speed in (0.1, 0.15, 0.2, 0.3):
-        args = (0.2, np.array([speed, 0.1]), np.array([0.5, -2.0]), np.array([0.001, 0.002]))
+        args = (0.0, np.array([speed, 0.01]), np.array([0.01, -0.005]), np.array([0.001, 0.002]))
         ours, exact = feasible_motion(POWER, opts, *args), feasible_motion(POWER, literal, *args)
         u = (ours[0][0] / 0.05) ** 2
         bound = math.exp(-u) * (1 / u + exact[1] ** 2)

@@ -19,13 +19,16 @@ and raises ``ReferenceSingularity`` at zero; ``"regularized"`` replaces ``1/vx_b
 
     D = vx_bar^2 + F (sigma^2 + (n / W)^2),    F = exp(-vx_bar^2 / sigma^2),
 
-``W = ReferenceOptions.max_yaw_rate`` (rad/s). Both terms fade with speed, so (12) is
-exact up to a relative ``F (sigma^2 / vx_bar^2 + (omega_exact / W)^2)`` (below 1e-10
-above 5 sigma, whatever omega_bar is): the treatment bounds the yaw rate only where the
-speed is low. There ``|omega_bar| <= W / 2`` at ``vx_bar = 0`` and ``<= 0.71 W`` for
-``|vx_bar| <= sigma`` (AM-GM on D), where the "regularized" form grows like ``n / sigma``
-(``omega_bar_dot`` in the hundreds of rad/s^2 while a neighbour's transient mixes into a
-reference at rest). A treatment is reported *active* while it changes omega_bar by more
+``W = ReferenceOptions.max_yaw_rate`` (rad/s), and passes it through the hull's turning
+ability ``turning_limit``: kept where ``|omega_bar| <= 0.75 W``, bent smoothly towards
+``+-W`` above. Both terms of D fade with speed, so above a few sigma (12) is exact up to
+a relative ``F (sigma^2 / vx_bar^2 + (omega_exact / W)^2)`` (below 1e-10 above 5 sigma)
+wherever the yaw rate it asks is within 0.75 W: the reference is bounded at low speed by D
+and at any speed only by what the hull can turn. At rest ``|omega_bar| <= W / 2`` and
+``|d omega_bar / d vx_bar| <= W / (2 sigma)`` (AM-GM on D), where the "regularized" form
+grows like ``n / sigma^2`` (``omega_bar_dot`` in the hundreds of rad/s^2 while a
+neighbour's transient mixes into a reference at rest); ``|omega_bar| < W`` everywhere.
+A treatment is reported *active* while it changes omega_bar by more
 than 1 %, and its size as the residual of (12),
 ``r = (eta - 1) vx_bar omega_bar - (f_y^D(vy_bar) - a_y)`` (m/s^2): the sway acceleration
 the reference asks of the hull beyond what its sway dynamics give (zero where feasible).
@@ -52,7 +55,8 @@ from formation_mj.control.topology import Link
 from formation_mj.dynamics.vessel import ParameterError, VesselModel
 from formation_mj.errors import ReferenceSingularity
 
-__all__ = ["ReferenceOptions", "Reference", "ReferenceGenerator", "ReferenceSingularity", "feasible_motion"]
+__all__ = ["ReferenceOptions", "Reference", "ReferenceGenerator", "ReferenceSingularity", "feasible_motion",
+           "turning_limit"]
 
 LOW_SPEED = ("literal", "regularized", "bounded")
 LOW_SPEED_ACTIVE_FRACTION = 0.01
@@ -67,7 +71,7 @@ class ReferenceOptions:
     low_speed: Literal["literal", "regularized", "bounded"] = "bounded"
     speed_scale: float = 0.05  # sigma of the regularised division, m/s
     initial_heading: Literal["neighbours", "own", "motion"] = "neighbours"
-    max_yaw_rate: float = 1.0  # W of the "bounded" treatment, rad/s (|omega_bar| <= W/2 at rest)
+    max_yaw_rate: float = 1.0  # W of the "bounded" treatment, rad/s: |omega_bar| < W; exact up to 0.75 W
 
     def __post_init__(self) -> None:
         if self.low_speed not in LOW_SPEED:
@@ -108,6 +112,21 @@ class Reference:
     sway_residual: float = 0.0
 
 
+TURNING_KNEE = 0.75  # turning_limit keeps rates up to this fraction of the limit
+
+
+def turning_limit(rate: float, limit: float) -> tuple[float, float]:
+    """The hull's turning ability: ``rate`` (rad/s) kept where ``|rate| <= 0.75 limit``
+    (TURNING_KNEE), bent smoothly (C^2) towards ``+-limit`` above it. Returns the limited
+    rate and its slope."""
+    knee = TURNING_KNEE * limit
+    if abs(rate) <= knee:
+        return rate, 1.0
+    span = limit - knee
+    t = math.tanh((abs(rate) - knee) / span)
+    return math.copysign(knee + span * t, rate), 1.0 - t * t
+
+
 def feasible_motion(
     model: VesselModel,
     options: ReferenceOptions,
@@ -140,13 +159,15 @@ def feasible_motion(
         w2 = options.max_yaw_rate**2
         low = sigma2 + n * n / w2
         den = vx * vx + fade * low
-        omega = n * vx / den
-        active = fade * low / den > LOW_SPEED_ACTIVE_FRACTION
+        inner = n * vx / den
+        omega, slope = turning_limit(inner, options.max_yaw_rate)
+        kept = (vx * vx / den) * (omega / inner if inner != 0.0 else 1.0)  # omega_bar / (12)'s, 1 where exact
+        active = 1.0 - kept > LOW_SPEED_ACTIVE_FRACTION
         vx_dot = omega * vy + ax
         vy_dot = -omega * vx + ay
         n_dot = k * (model.sway_damping_slope(vy) * vy_dot - (-omega * ax + jy))
         den_dot = 2.0 * vx * vx_dot * (1.0 - fade * low / sigma2) + 2.0 * fade * n * n_dot / w2
-        omega_dot = ((n_dot * vx + n * vx_dot) * den - n * vx * den_dot) / (den * den)
+        omega_dot = slope * ((n_dot * vx + n * vx_dot) * den - n * vx * den_dot) / (den * den)
         residual = (model.eta - 1.0) * vx * omega - numerator
         return np.array([vx, vy]), omega, np.array([vx_dot, vy_dot]), omega_dot, active, residual
     if options.low_speed == "literal":

@@ -490,6 +490,16 @@ static void broadcast(const fm_loop* c, int i, double heading, const double v[3]
 // broadcast.lift
 static double lift(double angle, double near) { return near + remainder(angle - near, 2.0 * M_PI); }
 
+// reference.turning_limit: rate kept up to 0.75 limit (TURNING_KNEE), bent (C^2) towards +-limit;
+// *slope its derivative
+static double turning_limit(double rate, double limit, double* slope) {
+  double knee = 0.75 * limit, span = limit - knee;
+  if (fabs(rate) <= knee) return *slope = 1.0, rate;
+  double t = tanh((fabs(rate) - knee) / span);
+  *slope = 1.0 - t * t;
+  return copysign(knee + span * t, rate);
+}
+
 // reference.feasible_motion; returns FM_SPEED_SINGULAR under the literal treatment at vx_bar == 0
 static int feasible_motion(const fm_loop* c, int i, double heading, const double vel[2], const double acc[2],
                            const double jerk[2], double vbar[2], double* omega, double vdot[2],
@@ -508,12 +518,14 @@ static int feasible_motion(const fm_loop* c, int i, double heading, const double
   if (c->low_speed == FM_SPEED_bounded) {
     double n = k * numerator, fade = exp(-vx * vx / sigma2), w2 = c->max_yaw_rate * c->max_yaw_rate;
     double low = sigma2 + n * n / w2, den = vx * vx + fade * low;
-    *omega = n * vx / den;
-    *active = fade * low / den > 0.01;  // reference.LOW_SPEED_ACTIVE_FRACTION
+    double inner = n * vx / den, limit_slope;
+    *omega = turning_limit(inner, c->max_yaw_rate, &limit_slope);
+    double kept = (vx * vx / den) * (inner != 0.0 ? *omega / inner : 1.0);
+    *active = 1.0 - kept > 0.01;  // reference.LOW_SPEED_ACTIVE_FRACTION
     vx_dot = *omega * vy + ax, vy_dot = -*omega * vx + ay;
     double n_dot = k * (slope * vy_dot - (-*omega * ax + jy));
     double den_dot = 2.0 * vx * vx_dot * (1.0 - fade * low / sigma2) + 2.0 * fade * n * n_dot / w2;
-    *omega_dot = ((n_dot * vx + n * vx_dot) * den - n * vx * den_dot) / (den * den);
+    *omega_dot = limit_slope * ((n_dot * vx + n * vx_dot) * den - n * vx * den_dot) / (den * den);
   } else {
     if (c->low_speed == FM_SPEED_literal) {
       if (vx == 0.0) return FM_SPEED_SINGULAR;
