@@ -580,3 +580,21 @@ def test_the_local_dask_cluster_listens_on_loopback_over_tls(monkeypatch):
     records = list(runner._dask(tiny, [0], 1, "local"))
     assert records[0]["status"] == "ok"  # the campaign itself runs over TLS
     assert seen["address"].startswith("tls://127.0.0.1:") and seen["encrypted"]
+
+
+def test_the_law_tables_count_runs_within_0_1_m_and_their_ultimate_error():
+    """A run that never meets the settle threshold but holds 0.1 m is not lost in by_*.md
+    (issue 19: fair metrics): the group table counts it and reports the last window's error."""
+    from formation_mj.campaigns.report import group_table
+
+    def record(law, entry, last):
+        follower = {"final_position_error_m": last / 2, "max_error_last_window_m": last, "ultimate_bound_m": last,
+                    "peak_abs_tau2": 1.0}
+        summary = {"formation_settle_time_s": None, "formation_ball_entry_times_s": {"0.1": entry},
+                   "followers": {"v1": follower, "v2": dict(follower, max_error_last_window_m=last / 4)}}
+        return {"parameters": {"law": law}, "status": "ok", "summary": summary}
+
+    rows = group_table({0: record("los", 5.0, 0.08), 1: record("los", None, 0.3), 2: record("los", 7.0, 0.06)}, "law")
+    (row,) = rows
+    assert row["settled"] == 0 and row["within_0.1_m"] == 2 and row["median_time_into_0.1_m_s"] == 6.0
+    assert row["median_max_error_last_window_m"] == 0.08

@@ -59,7 +59,8 @@ def _numeric(records, name):
 
 
 GROUP_COLUMNS = ("runs", "settled", "diverged", "failed", "median_settle_s", "worst_settle_s",
-                 "median_final_error_m", "median_ultimate_bound_m", "median_peak_abs_tau2", "median_saturated_s",
+                 "median_final_error_m", "median_ultimate_bound_m", "median_max_error_last_window_m",
+                 "within_0.1_m", "median_time_into_0.1_m_s", "median_peak_abs_tau2", "median_saturated_s",
                  "smallest_separation_m", "runs_with_close_approaches", "median_rms_error_m", "median_p95_error_m",
                  "median_thruster_saturated_s", "median_thruster_activity_rad_s2")
 
@@ -72,7 +73,9 @@ def _median(values) -> float | None:
 def group_table(records: dict[int, dict], name: str, by: str | None = None) -> list[dict]:
     """One row per value of the parameter ``name`` (e.g. a grid over ``controller.law``),
     and of ``by`` too where given (e.g. the report's x): how many runs settle, diverge or
-    fail, and medians over runs of the worst follower's final error, ultimate bound, peak
+    fail, how many enter and stay within 0.1 m (and when: the median), and medians over
+    runs of the worst follower's final error, ultimate bound, largest error over the
+    ultimate window (``ultimate_window_s``), peak
     |tau2|, time saturated, RMS and 95th percentile of its error over the second half of the
     run, and (crafts) its busiest thruster's saturated time and activity (``GROUP_COLUMNS``)."""
     def key(r):
@@ -91,12 +94,15 @@ def group_table(records: dict[int, dict], name: str, by: str | None = None) -> l
             return out
 
         settles = [s["formation_settle_time_s"] for s in ok if s["formation_settle_time_s"] is not None]
+        inside = [entry for s in ok if (entry := s.get("formation_ball_entry_times_s", {}).get("0.1")) is not None]
         rows.append({name: value, **({by: level} if by else {}), "runs": len(group), "settled": len(settles),
                      "diverged": sum(r["status"] == "diverged" for r in group),
                      "failed": sum(r["status"] == "error" for r in group),
                      "median_settle_s": _median(settles), "worst_settle_s": max(settles) if settles else None,
                      "median_final_error_m": _median(worst("final_position_error_m")),
                      "median_ultimate_bound_m": _median(worst("ultimate_bound_m")),
+                     "median_max_error_last_window_m": _median(worst("max_error_last_window_m")),
+                     "within_0.1_m": len(inside), "median_time_into_0.1_m_s": _median(inside),
                      "median_peak_abs_tau2": _median(worst("peak_abs_tau2")),
                      "median_saturated_s": _median(worst("saturated_s")),
                      "smallest_separation_m": min((s["separation"]["min_distance_m"] for s in ok
