@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import dataclasses
 import json
 from pathlib import Path
 
@@ -67,9 +68,24 @@ def median(values):
     return float(np.median(values)) if values else None
 
 
+def shipped_defaults(law: str) -> dict[str, float]:
+    """A built-in law's default gains: the paper's ``Gains``, a baseline's keyword defaults."""
+    import importlib
+    import inspect
+
+    from formation_mj.control.controller import Gains
+    from formation_mj.control.laws import LAWS
+
+    if law == "paper":
+        return {f.name: f.default for f in dataclasses.fields(Gains)}
+    module, name = LAWS[law].split(":")
+    signature = inspect.signature(getattr(importlib.import_module(module), name))
+    return {k: p.default for k, p in signature.parameters.items() if p.default is not inspect.Parameter.empty}
+
+
 def rows_to_run(laws: list[str], tuned: Path | None) -> list[tuple[str, str, dict]]:
-    """(law, row label, scene overrides): each law with its defaults, and with its tuned
-    gains where a tuning file gives ones that differ."""
+    """(law, row label, scene overrides): each law with its defaults, and with the tuning
+    file's best gains where they differ from its defaults by more than 0.5 %."""
     out = [(law, law, {}) for law in laws]
     if tuned is None:
         return out
@@ -77,11 +93,12 @@ def rows_to_run(laws: list[str], tuned: Path | None) -> list[tuple[str, str, dic
     for law in laws:
         if law not in results:
             continue
-        ranked = min(results[law], key=lambda c: (c["score"], c["candidate"]))
-        if ranked["candidate"] == 0:
-            continue  # its defaults won
+        best = min(results[law], key=lambda c: (c["score"], c["candidate"]))["gains"]
+        defaults = shipped_defaults(law)
+        if all(abs(v - defaults[k]) <= 0.005 * abs(defaults[k]) for k, v in best.items()):
+            continue  # the shipped defaults are the tuned gains
         prefix = "controller." if law == "paper" else "controller.parameters."
-        out.append((law, f"{law} (tuned)", {prefix + k: v for k, v in ranked["gains"].items()}))
+        out.append((law, f"{law} (tuned)", {prefix + k: v for k, v in best.items()}))
     return out
 
 

@@ -2,9 +2,9 @@
 
     python scripts/tune_laws.py [--budget B] [--starts S] [--workers W] [--json FILE]
 
-Every law gets the same budget: B gain sets (its defaults, then B - 1 drawn with a fixed
-seed, each gain log-uniform within a factor of 3 of its default; the LOS lookahead within
-0.25-4 m), each run on the same S tuning starts, the whole 100 s paper U with actuator
+Every law gets the same budget: B gain sets (its starting gains, then B - 1 drawn with a
+fixed seed, each gain log-uniform within a factor of 3 of its starting value; the LOS
+lookahead within 0.25-4 m), each run on the same S tuning starts, the whole 100 s paper U with actuator
 limits of 30 N and 5 N m on every hull (so that effort is not free). The tuning starts are
 drawn from the ranges of ``scenes/campaigns/random_initial_conditions.toml`` with seed
 TUNING_SEED, not the campaign's: the starts the comparison reports are never tuned on.
@@ -38,7 +38,11 @@ HORIZON = 100.0  # s: the paper's U
 LIMITS = {f"vessel_types.{hull}.{key}": value for hull in ("linear", "nonlinear")
           for key, value in (("surge_force_limit_n", 30.0), ("yaw_moment_limit_nm", 5.0))}
 
-# Each law's tuned parameters: scene key -> (default, low, high); drawn log-uniform in [low, high].
+# Each law's tuned parameters: scene key -> (starting value, low, high); drawn log-uniform in
+# [low, high]. The starting values are the paper's Section IV gains and the baselines'
+# textbook ones (a critically damped heading loop at 2 rad/s, a surge loop at 2 /s, a
+# one-hull-length lookahead): fixed here, so the procedure reproduces whatever the shipped
+# defaults (the baselines' are its result) are.
 SPACES: dict[str, dict[str, tuple[float, float, float]]] = {
     "paper": {f"controller.{k}": (d, d / 3, 3 * d) for k, d in
               (("lambda1", 2.0), ("lambda2", 2.0), ("lambda3", 2.0), ("k1", 3.0), ("k2", 1.0), ("k3", 1.0),
@@ -52,7 +56,7 @@ SPACES: dict[str, dict[str, tuple[float, float, float]]] = {
 
 
 def gain_sets(law: str, budget: int) -> list[dict[str, float]]:
-    """The law's defaults, then ``budget - 1`` sets drawn log-uniform in its box."""
+    """The law's starting gains, then ``budget - 1`` sets drawn log-uniform in its box."""
     space = SPACES[law]
     rng = np.random.default_rng([DRAW_SEED, list(SPACES).index(law)])
     sets = [{key: default for key, (default, _, _) in space.items()}]
@@ -106,7 +110,7 @@ def evaluate(budget: int, starts: int, workers: int, seed: int = TUNING_SEED,
 
 
 def best(candidates: list[dict]) -> dict:
-    """The lowest score; ties go to the earlier candidate (the defaults first)."""
+    """The lowest score; ties go to the earlier candidate (the starting gains first)."""
     return min(candidates, key=lambda c: (c["score"], c["candidate"]))
 
 
@@ -116,7 +120,7 @@ def table(law: str, candidates: list[dict]) -> str:
     out = [f"| {law} | " + " | ".join(names) + " | score (m) | settled | median ultimate error (m) |",
            "|---" * (len(names) + 4) + "|"]
     for c in candidates:
-        mark = " (best)" if c["candidate"] == chosen else (" (defaults)" if c["candidate"] == 0 else "")
+        mark = " (best)" if c["candidate"] == chosen else (" (start)" if c["candidate"] == 0 else "")
         gains = " | ".join(f"{c['gains'][n]:.3g}" for n in names)
         out.append(f"| {c['candidate']}{mark} | {gains} | {c['score']:.4g} | {c['settled']}/{c['runs']} "
                    f"| {c['ultimate_median']:.3g} |")

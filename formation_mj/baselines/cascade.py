@@ -60,8 +60,9 @@ class CascadeTracking(FollowerLaw):
 
     EXTRAS = {"body_errors": (3,)}
 
-    def __init__(self, setup: FollowerSetup, k_psi: float = 4.0, k_r: float = 4.0, k_x: float = 1.0,
-                 k_y: float = 1.0, k_u: float = 2.0):
+    # Defaults: the best of scripts/tune_laws.py's 12 gain sets (docs/baselines.md), to three digits.
+    def __init__(self, setup: FollowerSetup, k_psi: float = 2.29, k_r: float = 1.44, k_x: float = 1.86,
+                 k_y: float = 2.45, k_u: float = 4.28):
         super().__init__(setup)
         self.gains = {"k_psi": k_psi, "k_r": k_r, "k_x": k_x, "k_y": k_y, "k_u": k_u}
         for name, value in self.gains.items():

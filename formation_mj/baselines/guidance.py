@@ -58,8 +58,9 @@ class LineOfSightGuidance(FollowerLaw):
 
     EXTRAS = {"guidance": (3,)}
 
-    def __init__(self, setup: FollowerSetup, lookahead_m: float = 1.0, k_s: float = 0.5, k_u: float = 2.0,
-                 k_psi: float = 4.0, k_r: float = 4.0, speed_floor_m_s: float = 0.02,
+    # Defaults: the best of scripts/tune_laws.py's 12 gain sets (docs/baselines.md), to three digits.
+    def __init__(self, setup: FollowerSetup, lookahead_m: float = 1.94, k_s: float = 1.48, k_u: float = 3.66,
+                 k_psi: float = 6.16, k_r: float = 8.97, speed_floor_m_s: float = 0.02,
                  sideslip_compensation: bool = True):
         super().__init__(setup)
         self.gains = {"lookahead_m": lookahead_m, "k_s": k_s, "k_u": k_u, "k_psi": k_psi, "k_r": k_r,
