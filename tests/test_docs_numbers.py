@@ -46,6 +46,11 @@ def test_the_paper_scene_numbers_in_findings_and_the_yaw_law_table(default):
                f"most {max(v1['peak_surge_force_n'], v2['peak_surge_force_n']):.1f} N of surge force and "
                f"{max(v1['peak_yaw_moment_nm'], v2['peak_yaw_moment_nm']):.1f} N m of yaw moment")
     _assert_in("docs/yaw-law.md", f"| backstepping | {default['formation_settle_time_s']:.2f} |")
+    r1, r2 = v1["reference_sway_residual_max_m_s2"], v2["reference_sway_residual_max_m_s2"]
+    _assert_in("docs/findings.md",
+               f"active only at the start from rest: {v1['low_speed_active_s']:.2f} s for vessel 1 and "
+               f"{v2['low_speed_active_s']:.2f} s for vessel 2, largest residual "
+               f"{'round-off' if r1 < 1e-12 else f'{r1:.2g} m/s²'} and {r2:.2g} m/s²")
     _assert_in("BENCHMARKS.md", f"identical settle time ({default['formation_settle_time_s']:.2f} s)")
 
 
