@@ -7,8 +7,6 @@ import pytest
 
 from formation_mj import simulation
 from formation_mj.dynamics.disturbances import DisturbanceField, DisturbanceSpec
-from formation_mj.outputs import metrics
-from formation_mj.plants.model import ModelPlant
 from formation_mj.plants.mujoco_plant import MujocoPlant
 from formation_mj.config.specs import plant_spec
 from helpers import paper_scene

@@ -16,7 +16,7 @@ from formation_mj.baselines.guidance import course_rate
 from formation_mj.cli import main
 from formation_mj.config.scene import SceneError
 from formation_mj.outputs import metrics
-from helpers import HAS_COMPILER, PAPER_SCENE, paper_data, paper_scene
+from helpers import HAS_COMPILER, PAPER_SCENE, paper_scene
 
 native = pytest.mark.skipif(not HAS_COMPILER, reason="no C compiler: the native engine cannot build")
 
@@ -202,7 +202,7 @@ def test_a_law_from_a_file_beside_the_scene_runs_from_the_command_line(tmp_path,
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert {k: summary["controller"][k] for k in ("law", "parameters")} == {"law": "laws/mine.py:Hold",
                                                                            "parameters": {"surge": 0.2}}
-    assert summary["controller"]["source"].endswith(f"mine.py)") and "Hold" in summary["controller"]["source"]
+    assert summary["controller"]["source"].endswith("mine.py)") and "Hold" in summary["controller"]["source"]
     traj = np.load(tmp_path / "out" / "trajectory.npz")
     np.testing.assert_allclose(traj["inputs"][:-1, 1:, 0], 0.2)
     assert main(["render", str(tmp_path / "out"), "--width", "160", "--height", "96", "--quiet"]) == 0
@@ -291,7 +291,7 @@ def test_the_cascade_error_rates_are_the_derivatives_of_the_body_frame_errors():
         u, v, w, ud, vd, wd = rng.normal(size=6)
 
         def errors(h):
-            t, tb = th + h * w, thb + h * wd
+            t = th + h * w
             # exact motion at constant body velocity is not needed: first order in h suffices
             pos = p + h * np.array([math.cos(th) * u - math.sin(th) * v, math.sin(th) * u + math.cos(th) * v])
             ref = pb + h * np.array([math.cos(thb) * ud - math.sin(thb) * vd, math.sin(thb) * ud + math.cos(thb) * vd])
