@@ -75,3 +75,23 @@ def test_the_literal_laws_settle_times_over_reasonable_settings():
     _assert_in("docs/findings.md", f"settles this scene in {native:.1f} s on the native engine, {python:.1f} s on the "
                                    f"Python engine and {model:.1f} s on the model plant")
     _assert_in("docs/yaw-law.md", f"| literal | {native:.2f} |")
+
+
+def test_campaign_tables_averages_replicates_and_marks_a_diverged_cell(tmp_path, capsys):
+    """scripts/campaign_tables.py, which writes the findings' campaign tables: hand-made
+    results.csv, hand-computed cells; a bad file or axis is one line and exit code 2."""
+    tables = _script("campaign_tables")
+    csv_file = tmp_path / "results.csv"
+    csv_file.write_text("index,status,a,b,formation_settle_time_s,v1.ultimate_bound_m,v2.ultimate_bound_m\n"
+                        "0,ok,1,x,3.0,0.1,0.3\n1,ok,1,x,,0.2,0.1\n2,diverged,2,x,,,\n3,ok,2,y,4.0,0.0,0.5\n")
+    assert tables.main([str(csv_file), "--rows", "a"]) == 0
+    out = capsys.readouterr().out
+    assert "| 1 | 0.150 [0.100, 0.200] | 0.200 [0.100, 0.300] | 1/2 |" in out
+    assert tables.main([str(csv_file), "--rows", "a", "--columns", "b"]) == 0
+    out = capsys.readouterr().out
+    assert "| 1 | 0.250 | — |" in out and "| 2 | — | 0.500 |" in out  # mean of the worst (0.3, 0.2); a divergence
+    for argv, problem in (([str(tmp_path / "none.csv"), "--rows", "a"], "cannot read"),
+                          ([str(csv_file), "--rows", "c"], "no column 'c'")):
+        assert tables.main(argv) == 2
+        err = capsys.readouterr().err
+        assert problem in err and err.count("\n") == 1
