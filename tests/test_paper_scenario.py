@@ -79,19 +79,20 @@ def test_summary_reports_applied_peaks_beside_commanded_ones_under_limits():
 @pytest.mark.slow
 @pytest.mark.parametrize("low_speed, key, values, ratio", [
     ("regularized", "speed_scale_m_s", (0.02, 0.005), 16.0),  # omega_bar scaled by 1 - sigma^2/(vx^2 + sigma^2)
-    ("bounded", "max_yaw_rate_rad_s", (1.0, 2.0), 4.0),  # by ~1 - (omega_bar/W)^2; sigma's term fades
+    ("bounded", "max_yaw_rate_rad_s", (1.0, 2.0), 1.0),  # W changes nothing: (12) exact under way (issue 19)
 ])
 def test_follower_1_reference_heading_is_the_leaders(low_speed, key, values, ratio):
     """Vessel 1 is identical to the leader and only offset: theta_0 solves its (12).
 
     The one departure is the low-speed treatment: the deviation must shrink as the
-    treatment's own term does.
+    treatment's own term does; the bounded treatment's W leaves it unchanged.
     """
     deviation = {}
     for value in values:
         def edit(d):
             d["simulation"]["duration_s"] = 60.0
-            d["reference"].update({"low_speed": low_speed, "speed_scale_m_s": 0.05, key: value})
+            d["reference"].update({"low_speed": low_speed, "speed_scale_m_s": 0.05, "max_yaw_rate_rad_s": 1.0,
+                                   key: value})
         traj = simulation.run(paper_scene(edit), "model").trajectory
         deviation[value] = np.max(np.abs(traj.references[:, 0, 2] - traj.poses[:, 0, 2]))
     assert deviation[values[0]] < 1e-4
