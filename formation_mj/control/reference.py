@@ -27,7 +27,7 @@ wherever the yaw rate it asks is within 0.75 W: the reference is bounded at low 
 and at any speed only by what the hull can turn. At rest ``|omega_bar| <= W / 2`` and
 ``|d omega_bar / d vx_bar| <= W / (2 sigma)`` (AM-GM on D), where the "regularized" form
 grows like ``n / sigma^2`` (``omega_bar_dot`` in the hundreds of rad/s^2 while a
-neighbour's transient mixes into a reference at rest); ``|omega_bar| < W`` everywhere.
+neighbour's transient mixes into a reference at rest); ``|omega_bar| <= W`` everywhere.
 A treatment is reported *active* while it changes omega_bar by more
 than 1 %, and its size as the residual of (12),
 ``r = (eta - 1) vx_bar omega_bar - (f_y^D(vy_bar) - a_y)`` (m/s^2): the sway acceleration
