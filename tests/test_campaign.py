@@ -598,3 +598,33 @@ def test_the_law_tables_count_runs_within_0_1_m_and_their_ultimate_error():
     (row,) = rows
     assert row["settled"] == 0 and row["within_0.1_m"] == 2 and row["median_time_into_0.1_m_s"] == 6.0
     assert row["median_max_error_last_window_m"] == 0.08
+
+
+def test_a_sampled_report_axis_is_drawn_as_points_not_a_box_and_count_per_value():
+    """200 distinct sampled values used to become 200 boxes, ticks and settle counts piled
+    into unreadable text; past MAX_BOX_LEVELS values the runs are points on a numeric axis."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from formation_mj.campaigns.report import MAX_BOX_LEVELS, _distributions
+    from formation_mj.outputs.plots import FigureOptions
+
+    def run(x, settled):
+        return {"parameters": {"h": x}, "summary": {"formation_settle_time_s": 1.0 if settled else None,
+                                                   "followers": {"v1": {"m": 0.1 + x / 1000}}}}
+
+    options = FigureOptions()
+    for n, boxes in ((MAX_BOX_LEVELS, True), (5 * MAX_BOX_LEVELS, False)):
+        with options.style():
+            fig, ax = plt.subplots()
+            series = {"a": [run(float(x), x % 2 == 0) for x in range(n)]}
+            _distributions(ax, series, "h", "m", ["v1"], options)
+            fig.canvas.draw()
+        counts = [t for t in ax.texts if "/" in t.get_text()]
+        assert bool(counts) == boxes and (len(counts) == n if boxes else True)
+        if not boxes:
+            assert len(ax.get_xticks()) < 15 and not ax.patches
+            assert sum(len(c.get_offsets()) for c in ax.collections) == n  # every run drawn once
+        plt.close(fig)

@@ -255,11 +255,19 @@ def _as_a_set(out: Path, written: list[Path]) -> list[Path]:
     return written
 
 
+MAX_BOX_LEVELS = 12  # more distinct x values than this (a sampled parameter): points only, no boxes
+
+
 def _distributions(ax, series: dict[str, list[dict]], x: str, metric: str, followers, figures: FigureOptions) -> None:
     """At each value of ``x``, one box (quartiles, whiskers to the extremes) per group of
     runs with every run drawn as a point over it, and above it the count of the group's runs
-    there that settle: distributions, not a line through random samples."""
+    there that settle: distributions, not a line through random samples. Where ``x`` takes
+    more than MAX_BOX_LEVELS values (a sampled, continuous parameter), every run is a point
+    on a plain numeric axis."""
     levels = np.unique(np.concatenate([[r["parameters"][x] for r in members] for members in series.values()]).astype(float))
+    if len(levels) > MAX_BOX_LEVELS:
+        _points(ax, series, x, metric, followers, figures)
+        return
     spacing = float(np.min(np.diff(levels))) if len(levels) > 1 else 1.0
     count = len(series)
     width = 0.7 * spacing / count
@@ -269,8 +277,7 @@ def _distributions(ax, series: dict[str, list[dict]], x: str, metric: str, follo
     shown_values = []
     for g, ((name, members), colour) in enumerate(zip(series.items(), colours)):
         xs = np.array([r["parameters"][x] for r in members], float)
-        worst = np.array([max((r["summary"]["followers"][f][metric] or np.nan) for f in followers) for r in members],
-                         float)
+        worst = _worst(members, metric, followers)
         shown_values.append(worst)
         settled = np.array([r["summary"]["formation_settle_time_s"] is not None for r in members])
         centres = levels + (g - (count - 1) / 2) * width
@@ -292,12 +299,41 @@ def _distributions(ax, series: dict[str, list[dict]], x: str, metric: str, follo
                         va="bottom", color=colour, fontsize=size)  # one row of counts per group
         ax.plot([], [], "s", color=colour, alpha=0.5, label=(f"{name}: " if count > 1 else "") + "runs, box of quartiles")
     ax.plot([], [], " ", label="n/m above: runs that settle")
-    values = np.concatenate(shown_values)
-    positive = values[np.isfinite(values) & (values > 0)]
-    if positive.size and positive.size == np.isfinite(values).sum() and positive.max() > 100 * positive.min():
-        ax.set_yscale("log")  # values over more than two decades: a linear axis would squash all but the largest
+    _log_if_wide(ax, np.concatenate(shown_values))
     ax.set_xticks(levels)
     ax.set_xlim(levels[0] - 0.5 * spacing, levels[-1] + 0.5 * spacing)
+
+
+def _worst(members: list[dict], metric: str, followers) -> np.ndarray:
+    """Each run's largest ``metric`` over the followers (NaN where one has none)."""
+    return np.array([max((r["summary"]["followers"][f][metric] or np.nan) for f in followers) for r in members], float)
+
+
+def _points(ax, series: dict[str, list[dict]], x: str, metric: str, followers, figures: FigureOptions) -> None:
+    """Every run as a point against a continuous ``x``; settled runs filled, others hollow."""
+    count = len(series)
+    colours = vessel_colours(count + 1)[1:] if count > 1 else ["0.35"]
+    shown_values = []
+    for (name, members), colour in zip(series.items(), colours):
+        xs = np.array([r["parameters"][x] for r in members], float)
+        worst = _worst(members, metric, followers)
+        shown_values.append(worst)
+        settled = np.array([r["summary"]["formation_settle_time_s"] is not None for r in members])
+        size = 6 if figures.narrow else 9
+        ax.scatter(xs[settled], worst[settled], s=size, color=colour, alpha=0.7, lw=0, zorder=3)
+        ax.scatter(xs[~settled], worst[~settled], s=size, facecolors="none", edgecolors=colour, lw=0.6, zorder=3)
+        ax.plot([], [], "o", color=colour, label=(f"{name}: " if count > 1 else "") + f"runs ({settled.sum()} of "
+                f"{len(members)} settle)")
+    ax.plot([], [], "o", mfc="none", mec="0.35", label="hollow: does not settle")
+    _log_if_wide(ax, np.concatenate(shown_values))
+
+
+def _log_if_wide(ax, values: np.ndarray) -> None:
+    """A log y axis where the positive values span more than two decades (a linear one
+    would squash all but the largest)."""
+    positive = values[np.isfinite(values) & (values > 0)]
+    if positive.size and positive.size == np.isfinite(values).sum() and positive.max() > 100 * positive.min():
+        ax.set_yscale("log")
 
 
 def _series(records: dict[int, dict], followers, group: str | None) -> dict[str, list[dict]]:
