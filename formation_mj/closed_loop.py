@@ -35,7 +35,7 @@ from formation_mj.errors import ControllerSingularity, LawFailed, ReferenceSingu
 import formation_mj.native.header as header
 from formation_mj.plants.base import Plant, PlantDiverged
 
-__all__ = ["ClosedLoop", "LoopOutcome", "NativeStatus", "PLANTS", "build_plant"]
+__all__ = ["ClosedLoop", "LoopOutcome", "NativeStatus", "PLANTS", "build_plant", "native_reason"]
 
 PLANTS = ("mujoco", "mujoco-fluid", "model")
 
@@ -237,18 +237,24 @@ class ClosedLoop:
             k1 = min(k0 + every, steps + 1)
             status, k, cross, problem = loop.run(k0, k1, steps)
             self.k = min(k, steps)
-            t = k * period
-            if status in (NativeStatus.WARNING, NativeStatus.NONFINITE):  # rows 0 .. k are valid
-                return True, problem, k + 1
-            if status == NativeStatus.BAD_INPUT:
-                return True, f"t = {t:.3f} s: non-finite control input", k
-            if status == NativeStatus.YAW_SINGULAR:
-                return True, f"t = {t:.3f} s: {singularity_message(cross)}", k
-            if status == NativeStatus.SPEED_SINGULAR:
-                return True, f"t = {t:.3f} s: {SPEED_SINGULARITY}", k
+            if status:  # rows 0 .. k are valid after a plant problem, 0 .. k - 1 after a controller's
+                plant_problem = status in (NativeStatus.WARNING, NativeStatus.NONFINITE)
+                return True, native_reason(status, k * period, cross, problem), k + 1 if plant_problem else k
             if progress is not None and k1 <= steps:
                 progress((k1 - 1) * period, control.duration)
         return False, "", steps
+
+
+def native_reason(status: int, t: float, detail: float, problem: str) -> str:
+    """Why fleet.c stopped (a ``NativeStatus`` other than OK) at time t, s: the plant's
+    ``problem`` for a plant status, else the controller's, with ``detail`` (fm_run's number)."""
+    if status in (NativeStatus.WARNING, NativeStatus.NONFINITE):
+        return problem
+    if status == NativeStatus.YAW_SINGULAR:
+        return f"t = {t:.3f} s: {singularity_message(detail)}"
+    if status == NativeStatus.SPEED_SINGULAR:
+        return f"t = {t:.3f} s: {SPEED_SINGULARITY}"
+    return f"t = {t:.3f} s: non-finite control input"
 
 
 def _extra_layout(laws: Mapping[str, FollowerLaw | BatchLaw], order: tuple[str, ...]) -> dict[str, tuple[tuple, type]]:

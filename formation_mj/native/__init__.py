@@ -140,6 +140,9 @@ _SIGNATURES = {  # fleet.c's exported functions: (restype, argtypes)
     "fm_run": (ctypes.c_int, [ctypes.c_void_p] * 4 + [ctypes.c_int] * 3 + [ctypes.c_void_p] * 3),
     "fm_state": (None, [ctypes.c_void_p, ctypes.c_int] + [ctypes.c_void_p] * 4),
     "fm_advance": (ctypes.c_int, [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int] + [ctypes.c_void_p] * 3),
+    "fm_step_copies": (None, [ctypes.c_int] + [ctypes.c_void_p] * 4 + [ctypes.c_int] + [ctypes.c_void_p] * 2
+                       + [ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_int, ctypes.c_void_p]),
+    "fm_observe_copy": (None, [ctypes.c_void_p] * 2 + [ctypes.c_int] + [ctypes.c_void_p] * 4),
     "fm_layout": (ctypes.c_long, [ctypes.c_int, ctypes.c_int]),
     "fm_layout_name": (ctypes.c_char_p, [ctypes.c_int, ctypes.c_int]),
 }

@@ -740,6 +740,15 @@ static int follower(fm_loop* c, follower_instant* st, const instant_out* out, do
   return FM_OK;
 }
 
+// formation_mj.rl: an agent's follower holds the input it was given (its record row: nothing computed)
+static void agent_input(const fm_loop* c, const follower_instant* st, const instant_out* out) {
+  int f = st->f;
+  out->tau[2 * st->i] = c->agent_tau[2 * f], out->tau[2 * st->i + 1] = c->agent_tau[2 * f + 1];
+  for (int k = 0; k < 3; k++) out->z[3 * f + k] = out->err[3 * f + k] = NAN;
+  out->psi[f] = out->res[f] = NAN;
+  out->low[f] = 0;
+}
+
 // draws.splitmix64
 static uint64_t splitmix64(uint64_t x) {
   x += 0x9E3779B97F4A7C15ull;
@@ -811,10 +820,14 @@ static int network_step(fm_loop* c, double t, const double* q, const double* v, 
     }
     double frame[4] = {0, 0, 0, 0};
     int framed = c->leader_frame && received_frame(c, f, msgs, frame);
+    memcpy(c->received + FM_MSG * start, msgs, sizeof(double) * FM_MSG * (c->link_start[f + 1] - start));
     follower_instant st = {.f = f, .i = i, .t = t, .heading = q[3 * i + 2], .v = v + 3 * i,
                            .frame = framed ? frame : 0, .rel = rel, .msgs = msgs};
-    int status = follower(c, &st, &out, detail);
-    if (status) return status;
+    if (c->agent[f]) agent_input(c, &st, &out);
+    else {
+      int status = follower(c, &st, &out, detail);
+      if (status) return status;
+    }
     broadcast(c, i, q[3 * i + 2], v + 3 * i, tau + 2 * i, now + FM_MSG * i);
     if (framed) now[FM_MSG * i + 7] = 1, memcpy(now + FM_MSG * i + 8, frame, sizeof(double) * 4);  // relayed
     has_now[i] = 1;
@@ -864,6 +877,55 @@ static int check_state(const mjModel* m, const mjData* d) {
   return FM_OK;
 }
 
+// One instant's rows: state q, v (n, 3), inputs tau (n, 2), and the followers' z, errors,
+// references (nf, 3), psi, low_speed, sway_residual (nf,)
+typedef struct {
+  double *q, *v, *tau, *z, *err, *ref, *psi, *res;
+  unsigned char* low;
+} instant_rows;
+
+// simulation.run's loop body up to the hold: the state now and every vessel's input for it
+static int control_instant(fm_loop* c, const mjData* d, double t, const instant_rows* w, double* detail) {
+  int n = c->n, nf = c->nf;
+  fm_state(d, n, c->qadr, c->dadr, w->q, w->v);
+  memset(w->tau, 0, sizeof(double) * 2 * n);
+  int status = network_step(c, t, w->q, w->v, w->tau, w->z, w->err, w->psi, w->low, w->res, detail);
+  if (status) {  // like the Python loop: this instant's state is recorded, nothing computed from it
+    for (int j = 0; j < 2 * n; j++) w->tau[j] = NAN;
+    for (int j = 0; j < 3 * nf; j++) w->z[j] = w->err[j] = NAN;
+    for (int j = 0; j < nf; j++) w->psi[j] = w->res[j] = NAN, w->low[j] = 0;
+    return status;
+  }
+  for (int f = 0; f < nf; f++)
+    for (int a = 0; a < 3; a++) w->ref[3 * f + a] = w->q[3 * c->order[f] + a] - w->err[3 * f + a];
+  for (int j = 0; j < 2 * n; j++)
+    if (!isfinite(w->tau[j])) return FM_BAD_INPUT;
+  return FM_OK;
+}
+
+// MujocoPlant.advance: tau (n, 2) held for one control period, the state checked after each step
+static int hold(mjModel* m, mjData* d, fm_loop* c, const double* tau, void (*mj_step)(const mjModel*, mjData*)) {
+  for (int i = 0; i < c->n; i++) {
+    d->ctrl[c->aadr[i]] = c->gear[2 * i + 1] * tau[2 * i + 1];
+    double limit = c->surge_limit[i];
+    c->thrust[i] = fmin(fmax(c->gear[2 * i] * tau[2 * i], -limit), limit);
+  }
+  if (c->wind) {
+    double tw = c->physics_steps * c->step;
+    for (int a = 0; a < 2; a++)
+      m->opt.wind[a] = c->wv0[a] + (c->wperiod ? c->wamp[a] * sin(2 * M_PI / c->wperiod * tw) : 0.0);
+  }
+  d->time = c->physics_steps * c->step;
+  for (int s = 0; s < c->substeps; s++) {
+    mj_step(m, d);
+    c->physics_steps++;
+    count_contacts(d, &c->contact_steps);  // contact_steps, contact_onsets, touching: consecutive longs
+    int status = check_state(m, d);  // at once: stepping on from a bad state can crash MuJoCo
+    if (status) return status;
+  }
+  return FM_OK;
+}
+
 // simulation.run's loop for control instants k0 .. k1 - 1 (k1 - 1 == last: record only).
 // Returns a status; *k_out is the instant it stopped at (see simulation.run for the rows kept).
 int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int last, int* k_out,
@@ -871,49 +933,143 @@ int fm_run(mjModel* m, mjData* d, fm_loop* c, fm_record* r, int k0, int k1, int 
   int n = c->n, nf = c->nf;
   for (int k = k0; k < k1; k++) {
     *k_out = k;
-    double t = k * c->period;
-    double* q = r->poses + (long)k * n * 3;
-    double* v = r->velocities + (long)k * n * 3;
-    fm_state(d, n, c->qadr, c->dadr, q, v);
-    double* tau = r->inputs + (long)k * n * 2;
-    memset(tau, 0, sizeof(double) * 2 * n);
-    int status = network_step(c, t, q, v, tau, r->z + (long)k * nf * 3, r->errors + (long)k * nf * 3,
-                              r->psi + (long)k * nf, r->low_speed + (long)k * nf, r->sway_residual + (long)k * nf,
-                              detail);
-    if (status) {  // like the Python loop: this instant's state is recorded, nothing computed from it
-      for (int j = 0; j < 2 * n; j++) tau[j] = NAN;
-      for (int j = 0; j < 3 * nf; j++) r->z[(long)k * nf * 3 + j] = r->errors[(long)k * nf * 3 + j] = NAN;
-      for (int j = 0; j < nf; j++)
-        r->psi[(long)k * nf + j] = r->sway_residual[(long)k * nf + j] = NAN, r->low_speed[(long)k * nf + j] = 0;
-      return status;
-    }
-    for (int f = 0; f < nf; f++)
-      for (int a = 0; a < 3; a++)
-        r->references[((long)k * nf + f) * 3 + a] = q[3 * c->order[f] + a] - r->errors[((long)k * nf + f) * 3 + a];
-    for (int j = 0; j < 2 * n; j++)
-      if (!isfinite(tau[j])) return FM_BAD_INPUT;
+    instant_rows w = {r->poses + (long)k * n * 3, r->velocities + (long)k * n * 3, r->inputs + (long)k * n * 2,
+                      r->z + (long)k * nf * 3, r->errors + (long)k * nf * 3, r->references + (long)k * nf * 3,
+                      r->psi + (long)k * nf, r->sway_residual + (long)k * nf, r->low_speed + (long)k * nf};
+    int status = control_instant(c, d, k * c->period, &w, detail);
+    if (status) return status;
     if (k == last) break;
-    for (int i = 0; i < n; i++) {  // MujocoPlant.advance
-      d->ctrl[c->aadr[i]] = c->gear[2 * i + 1] * tau[2 * i + 1];
-      double limit = c->surge_limit[i];
-      c->thrust[i] = fmin(fmax(c->gear[2 * i] * tau[2 * i], -limit), limit);
-    }
-    if (c->wind) {
-      double tw = c->physics_steps * c->step;
-      for (int a = 0; a < 2; a++)
-        m->opt.wind[a] = c->wv0[a] + (c->wperiod ? c->wamp[a] * sin(2 * M_PI / c->wperiod * tw) : 0.0);
-    }
-    d->time = c->physics_steps * c->step;
-    for (int s = 0; s < c->substeps; s++) {
-      mj_step(m, d);
-      c->physics_steps++;
-      count_contacts(d, &c->contact_steps);  // contact_steps, contact_onsets, touching: consecutive longs
-      int status = check_state(m, d);  // at once: stepping on from a bad state can crash MuJoCo
-      if (status) return status;
-    }
+    if ((status = hold(m, d, c, w.tau, mj_step))) return status;
   }
   *k_out = k1;
   return FM_OK;
+}
+
+// formation_mj.rl.design.observation: follower f's observation at time t from the state q, v
+// (n, 3): cos and sin of its heading, its body velocity, then per link the neighbour's
+// relative position, the offset d_ij(t), and the velocity and acceleration of the message
+// the link delivered at the last instant (each neighbour's zero-input message before any)
+static void agent_observation(const fm_loop* c, int f, double t, const double* q, const double* v, double* out) {
+  int i = c->order[f], start = c->link_start[f], nl = c->link_start[f + 1] - start;
+  double msgs[FM_MSG * nl + 1], frame[4] = {0, 0, 0, 0};
+  if (c->instant) memcpy(msgs, c->received + FM_MSG * start, sizeof(double) * FM_MSG * nl);
+  else
+    for (int l = 0; l < nl; l++) {
+      int j = c->neighbour[start + l];
+      double zero[2] = {0, 0};
+      memset(msgs + FM_MSG * l, 0, sizeof(double) * FM_MSG);
+      broadcast(c, j, q[3 * j + 2], v + 3 * j, zero, msgs + FM_MSG * l);
+    }
+  int framed = c->leader_frame && received_frame(c, f, msgs, frame);
+  out[0] = cos(q[3 * i + 2]), out[1] = sin(q[3 * i + 2]);
+  for (int a = 0; a < 3; a++) out[2 + a] = v[3 * i + a];
+  for (int l = 0; l < nl; l++) {
+    int j = c->neighbour[start + l];
+    double d[8], *row = out + 5 + 8 * l;
+    const double* msg = msgs + FM_MSG * l;
+    link_offsets(c, start + l, t, framed ? frame : 0, d);
+    row[0] = q[3 * j] - q[3 * i], row[1] = q[3 * j + 1] - q[3 * i + 1], row[2] = d[0], row[3] = d[1];
+    row[4] = msg[1], row[5] = msg[2], row[6] = msg[3], row[7] = msg[4];
+  }
+}
+
+// simulation.slots: |p_i - p_bar_i| of follower f at time t, m; d_ij(t) in the leader's
+// true reference frame (after its first instant fixed theta(0))
+static double slot_error(const fm_loop* c, int f, double t, const double* q) {
+  int i = c->order[f];
+  double frame[4] = {0, 0, 0, 0}, sum[2] = {0, 0};
+  if (c->leader_frame) leader_frame(c, t, frame);
+  for (int l = c->link_start[f]; l < c->link_start[f + 1]; l++) {
+    int j = c->neighbour[l];
+    double d[8];
+    link_offsets(c, l, t, frame, d);
+    for (int a = 0; a < 2; a++) sum[a] += c->weight[l] * (q[3 * j + a] - q[3 * i + a] + d[a]);
+  }
+  double dx = q[3 * i] - (q[3 * i] + sum[0]), dy = q[3 * i + 1] - (q[3 * i + 1] + sum[1]);
+  return sqrt(dx * dx + dy * dy);
+}
+
+// fm_step_copies' arguments; a thread steps copies start .. stop - 1
+typedef struct {
+  mjModel** m;
+  mjData** d;
+  fm_loop** c;
+  const int *skip, *agent_order;
+  const double* tau;
+  int na, width, start, stop;
+  double *q, *v, *obs, *error;
+  int* status;
+  void (*mj_step)(const mjModel*, mjData*);
+} copies_job;
+
+static void step_copy_range(const copies_job* job) {
+  int na = job->na;
+  for (int e = job->start; e < job->stop; e++) {
+    if (job->skip[e]) continue;
+    fm_loop* ce = job->c[e];
+    int n = ce->n, nf = ce->nf;
+    double *qe = job->q + (long)e * n * 3, *ve = job->v + (long)e * n * 3, u[2 * n], z[3 * nf], err[3 * nf],
+           ref[3 * nf], psi[nf], res[nf], detail = 0;
+    unsigned char low[nf];
+    for (int a = 0; a < na; a++)
+      for (int k = 0; k < 2; k++) ce->agent_tau[2 * job->agent_order[a] + k] = job->tau[((long)e * na + a) * 2 + k];
+    instant_rows w = {qe, ve, u, z, err, ref, psi, res, low};
+    double t0 = ce->instant * ce->period, t;
+    int s = control_instant(ce, job->d[e], t0, &w, &detail);
+    if (!s && !(s = hold(job->m[e], job->d[e], ce, u, job->mj_step))) fm_state(job->d[e], n, ce->qadr, ce->dadr, qe, ve);
+    t = s ? t0 : ce->instant * ce->period;  // failed: the last trusted state, observed at t0
+    job->status[e] = s;
+    for (int a = 0, col = 0; a < na; a++) {
+      int f = job->agent_order[a];
+      agent_observation(ce, f, t, qe, ve, job->obs + (long)e * job->width + col);
+      job->error[(long)e * na + a] = slot_error(ce, f, t, qe);
+      col += 5 + 8 * (ce->link_start[f + 1] - ce->link_start[f]);
+    }
+  }
+}
+
+static void* copies_worker(void* arg) {
+  step_copy_range((const copies_job*)arg);
+  return 0;
+}
+
+// formation_mj.rl.vector: one control instant of each of `count` copies of a scene (loop
+// c[e] on model m[e] and data d[e]) but those with skip[e], each copy's agents (followers
+// agent_order (na,)) holding their rows of tau (count, na, 2). Writes each stepped copy's
+// state after the instant (before it where the step failed) to q, v (count, n, 3), its
+// agents' observations (agent_observation, one after another) to obs (count, width) and
+// their slot errors to error (count, na), and its status (FM_STATUS) to status (count,).
+// The copies are split over `threads` threads (each copy is stepped alone: no bit changes).
+void fm_step_copies(int count, mjModel** m, mjData** d, fm_loop** c, const int* skip, int na,
+                    const int* agent_order, const double* tau, int width, double* q, double* v, double* obs,
+                    double* error, int* status, int threads, void (*mj_step)(const mjModel*, mjData*)) {
+  if (threads > count) threads = count;
+  if (threads < 1) threads = 1;
+  copies_job jobs[threads];
+  pthread_t ids[threads];
+  int started[threads];
+  for (int k = 0; k < threads; k++) {
+    copies_job job = {m, d, c, skip, agent_order, tau, na, width, (int)((long)count * k / threads),
+                      (int)((long)count * (k + 1) / threads), q, v, obs, error, status, mj_step};
+    jobs[k] = job;
+    started[k] = k > 0 && pthread_create(&ids[k], 0, copies_worker, &jobs[k]) == 0;
+  }
+  step_copy_range(&jobs[0]);
+  for (int k = 1; k < threads; k++) {
+    if (started[k]) pthread_join(ids[k], 0);
+    else step_copy_range(&jobs[k]);  // no thread: here
+  }
+}
+
+// formation_mj.rl.vector's first observation of a copy (no instant yet), as fm_step_copies
+void fm_observe_copy(const mjData* d, const fm_loop* c, int na, const int* agent_order, double* q, double* v,
+                     double* obs) {
+  fm_state(d, c->n, c->qadr, c->dadr, q, v);
+  for (int a = 0, col = 0; a < na; a++) {
+    int f = agent_order[a];
+    agent_observation(c, f, c->instant * c->period, q, v, obs + col);
+    col += 5 + 8 * (c->link_start[f + 1] - c->link_start[f]);
+  }
 }
 
 // MujocoPlant.advance with native forces, for laws whose loop runs in Python: n physics

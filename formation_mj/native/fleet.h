@@ -149,6 +149,10 @@
   FIELD(INT, sent_count)        /* instants in the ring */ \
   FIELD(INT, sent_head)         /* its slot of the oldest */ \
   FIELD(LONG, instant)          /* control instants stepped so far */ \
+  /* agents (formation_mj.rl): followers whose input is given instead of computed by the law */ \
+  FIELD(IN_INT, agent)          /* (nf,) 1: follower f holds its row of agent_tau */ \
+  FIELD(OUT_DOUBLE, agent_tau)  /* (nf, 2) tau1 m/s^2, tau2 rad/s^2 (fm_step_copies fills it) */ \
+  FIELD(OUT_DOUBLE, received)   /* (nlinks, FM_MSG) the message each link delivered at the last instant */ \
   /* controller state */ \
   FIELD(OUT_DOUBLE, theta_bar)  /* (nf,) */ \
   FIELD(OUT_INT, theta_set)     /* (nf,) */ \

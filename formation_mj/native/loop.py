@@ -21,11 +21,13 @@ from formation_mj.native.structs import (GAIN_FIELDS, HEADINGS, LOW_SPEED_CODES,
 __all__ = ["CompiledLoop", "pack_loop"]
 
 
-def pack_loop(control: ControlSpec, plant: PlantSpec, compiled, fluid: bool, thrust: np.ndarray | None = None) -> Packed:
+def pack_loop(control: ControlSpec, plant: PlantSpec, compiled, fluid: bool, thrust: np.ndarray | None = None,
+              agents: tuple[str, ...] = ()) -> Packed:
     """fm_loop of a network of the paper's law on a compiled MuJoCo model, fresh state.
 
     ``compiled``: the plant's ``CompiledScene`` (addresses of each vessel's joints and yaw
-    motor); ``thrust``: the plant's held surge force (N,), which the loop writes (zeros if None).
+    motor); ``thrust``: the plant's held surge force (N,), which the loop writes (zeros if None);
+    ``agents``: followers whose input is given (``fm_step_copies``), not computed by the law.
     """
     keep = Keeper()
     c = Loop()
@@ -83,6 +85,8 @@ def pack_loop(control: ControlSpec, plant: PlantSpec, compiled, fluid: bool, thr
     c.last = keep(np.zeros((c.nf, 2)))
     c.target, c.target_set = keep(np.zeros(c.nf)), keep(np.zeros(c.nf), np.int32)
     c.previous, c.has_previous = keep(np.zeros((n, MSG))), keep(np.zeros(n), np.int32)
+    c.agent = keep(np.isin(topo.order, tuple(agents)), np.int32)  # given inputs: the agents' (formation_mj.rl)
+    c.agent_tau, c.received = keep(np.zeros((c.nf, 2))), keep(np.zeros((len(flat), MSG)))
     return Packed(c, keep)
 
 
