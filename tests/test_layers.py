@@ -18,6 +18,7 @@ LAYERS = [  # lowest first; a module may import its own layer and those below
     {"simulation", "maneuver"},
     {"outputs"},
     {"campaigns"},
+    {"rl"},  # the learning environments: a loop per environment, the renderer for rgb_array
     {"validation", "library", "gym", "cli", "__main__", "__init__"},
 ]
 

@@ -136,8 +136,10 @@ class FrameRenderer:
     """Renders frames of one trajectory; use as a context manager (it owns a GL context)."""
 
     def __init__(self, scene: Scene, trajectory: Trajectory, options: VideoOptions = VideoOptions(),
-                 compiled: CompiledScene | None = None):
-        self.scene, self.traj, self.options = scene, trajectory, options
+                 compiled: CompiledScene | None = None, reach_m: float | None = None):
+        """``reach_m``: half the size of the area the frames show, m (default: the trajectory's);
+        a renderer that is given a growing trajectory (``follow``) needs it."""
+        self.scene, self.options = scene, options
         self.compiled = compiled or compile_scene(scene)
         self.model = self.compiled.model
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, options.width)
@@ -149,7 +151,7 @@ class FrameRenderer:
         # 60 m square of water. Give both the run's area before the Renderer exists.
         xy = trajectory.poses[..., :2].reshape(-1, 2)
         reach = 0.5 * float(np.ptp(xy, axis=0).max()) + 1.0 if len(xy) else 1.0
-        self.model.stat.extent = max(float(self.model.stat.extent), reach)
+        self.model.stat.extent = max(float(self.model.stat.extent), reach, reach_m or 0.0)
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, options.height, options.width)
         for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX", "mjRND_HAZE"):  # nothing to see top-down
@@ -170,18 +172,23 @@ class FrameRenderer:
         self._rgba = np.c_[vessel_colours(len(names)), np.ones(len(names))].astype(np.float32)
         self._font = _font(max(12, options.height // 24))
         self._masks: dict[str, np.ndarray] = {}
-        self._slots = trajectory.slots  # p_bar_i, (K, F, 2)
-        xy = np.concatenate([trajectory.poses[..., :2].reshape(-1, 2), self._slots.reshape(-1, 2)])
-        self._overview = (0.5 * (xy.min(axis=0) + xy.max(axis=0)), xy.max(axis=0) - xy.min(axis=0))
-        self._trail_keys = [_trail_vertices(trajectory.poses[:, i]) for i in range(len(names))]
         self._sea = _sea_overlay(scene)
-        self.speed = options.playback(float(trajectory.time[-1]))
         crowded = options.names == "auto" and len(names) > NAMED_FLEET  # then the leader and the worst follower
         self._named = set() if options.names == "off" else {0} if crowded else set(range(len(names)))
         self._name_worst = crowded
         self._label_font = _font(max(10, options.height // 30))
         self._labels: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._lengths = _hull_lengths(self.model, self.compiled.body_index)
+        self.follow(trajectory)
+
+    def follow(self, trajectory: Trajectory) -> None:
+        """Render frames of ``trajectory`` from now on: the same scene's vessels (e.g. a run so far)."""
+        self.traj = trajectory
+        self._slots = trajectory.slots  # p_bar_i, (K, F, 2)
+        xy = np.concatenate([trajectory.poses[..., :2].reshape(-1, 2), self._slots.reshape(-1, 2)])
+        self._overview = (0.5 * (xy.min(axis=0) + xy.max(axis=0)), xy.max(axis=0) - xy.min(axis=0))
+        self._trail_keys = [_trail_vertices(trajectory.poses[:, i]) for i in range(len(trajectory.names))]
+        self.speed = self.options.playback(float(trajectory.time[-1]))
 
     def __enter__(self) -> "FrameRenderer":
         return self
