@@ -5,7 +5,7 @@ A layer is a subpackage (``control``, ``plants``, ...) or a top-level module. An
 an ``import``/``from ... import`` of a ``formation_mj`` module anywhere in a file
 (module-level or inside a function: both make the dependency). It also names the modules
 that own a control loop: those that build a ``NetworkController``, call a plant's
-``advance`` or call the compiled loop's ``fm_run``.
+``advance`` or call the compiled loop's ``fm_run`` or ``fm_step_copies``.
 """
 
 from __future__ import annotations
@@ -50,8 +50,8 @@ def loop_roles(tree: ast.AST) -> set[str]:
                 roles.add("builds NetworkController")
             if isinstance(f, ast.Attribute) and f.attr == "advance" and len(node.args) == 2:
                 roles.add("advances a plant")  # Plant.advance(tau, duration)
-            if isinstance(f, ast.Attribute) and f.attr == "fm_run":
-                roles.add("calls fm_run")
+            if isinstance(f, ast.Attribute) and f.attr in ("fm_run", "fm_step_copies"):
+                roles.add(f"calls {f.attr}")
     return roles
 
 

@@ -207,3 +207,22 @@ def test_rgb_array_frames_show_the_episode_so_far():
     frames = vector.render()
     assert len(frames) == 2 and frames[0].shape == (360, 640, 3) and not np.array_equal(frames[0], frames[1])
     vector.close()
+
+
+def test_stable_baselines3s_adapter_hands_the_last_observation_and_marks_truncation():
+    pytest.importorskip("stable_baselines3")  # the [train] extra, not a test dependency
+    from formation_mj.rl.sb3 import FormationVecEnv
+
+    venv = FormationVecEnv(2, scene=short(paper_scene(), 0.03), followers="vessel1", start_noise_m=0.5)
+    try:
+        venv.seed(7)
+        first = venv.reset()
+        single = FormationEnv(short(paper_scene(), 0.03), "vessel1", start_noise_m=0.5)
+        np.testing.assert_array_equal(first[1], single.reset(seed=8)[0])
+        single.close()
+        for _ in range(3):
+            obs, rewards, dones, infos = venv.step(np.zeros((2, 2)))
+        assert dones.all() and infos[0]["TimeLimit.truncated"] and infos[0]["terminal_observation"].shape == (13,)
+        assert not np.array_equal(infos[0]["terminal_observation"], obs[0])
+    finally:
+        venv.close()

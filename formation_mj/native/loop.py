@@ -3,7 +3,8 @@
 ``pack_loop`` is the one place that turns a ``ControlSpec`` (the network of controllers)
 and a ``PlantSpec`` with its compiled model into ``fm_loop``; ``CompiledLoop`` runs
 control instants in C on a ``MujocoPlant`` with native forces, keeping the plant's step
-and contact counters in step with the loop's.
+and contact counters in step with the loop's; ``CompiledCopies`` steps many copies of a
+scene one control period at a time, some followers' inputs given (the learning agents').
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from formation_mj.native import load, mujoco_library, timers_off
 from formation_mj.native.structs import (GAIN_FIELDS, HEADINGS, LOW_SPEED_CODES, MSG, YAW_LAW_CODES, Keeper, Loop,
                                          Packed, pack_coeffs, pack_record)
 
-__all__ = ["CompiledLoop", "pack_loop"]
+__all__ = ["CompiledCopies", "CompiledLoop", "pack_loop"]
 
 
 def pack_loop(control: ControlSpec, plant: PlantSpec, compiled, fluid: bool, thrust: np.ndarray | None = None,
@@ -124,3 +125,54 @@ class CompiledLoop:
                                       self._mj_step)
         plant.set_counters(s.physics_steps, (s.contact_steps, s.contact_onsets, s.touching))
         return status, k.value, detail.value, plant.problem() if status else ""
+
+
+class CompiledCopies:
+    """Copies of one scene's network of the paper's law, each on its own ``MujocoPlant``
+    with native forces, stepped together by ``fm_step_copies`` (``formation_mj.rl.vector``).
+
+    Args:
+        count: copies.
+        vessels: vessels per copy.
+        agent_order: followers (indices in ``Topology.order``) whose inputs are given, in
+            the order of ``tau``'s rows and of the observations.
+        width: doubles of one copy's observations (``5 + 8 * links`` per agent).
+        threads: threads that step the copies.
+
+    Arrays, one row per copy: ``tau`` (count, agents, 2) the inputs to hold, m/s^2 and
+    rad/s^2 (written by the caller before ``step``); after it, ``q``, ``v`` (count,
+    vessels, 3) the state, ``obs`` (count, width) the agents' observations, ``errors``
+    (count, agents) their slot errors, m, and ``status`` (count,) fleet.c's status.
+    """
+
+    def __init__(self, count: int, vessels: int, agent_order: np.ndarray, width: int, threads: int):
+        self._lib = load()
+        self._mj_step = ctypes.cast(mujoco_library().mj_step, ctypes.c_void_p)
+        self.count, self.threads = count, threads
+        self.agent_order = np.ascontiguousarray(agent_order, np.int32)
+        agents = len(self.agent_order)
+        self.q, self.v = np.zeros((count, vessels, 3)), np.zeros((count, vessels, 3))
+        self.obs, self.errors = np.zeros((count, width)), np.zeros((count, agents))
+        self.tau = np.zeros((count, agents, 2))
+        self.status, self._skip = np.zeros(count, np.int32), np.zeros(count, np.int32)
+        pointers = ctypes.c_void_p * count
+        self._models, self._datas, self._loops = pointers(), pointers(), pointers()
+        self._kept: list = [None] * count  # each copy's packed loop (C reads it)
+        self._arguments = (self._skip.ctypes.data, agents, self.agent_order.ctypes.data, self.tau.ctypes.data, width,
+                           self.q.ctypes.data, self.v.ctypes.data, self.obs.ctypes.data, self.errors.ctypes.data,
+                           self.status.ctypes.data)
+
+    def attach(self, e: int, plant, packed: Packed) -> None:
+        """Copy e is now ``plant`` (an entered native ``MujocoPlant``) with loop ``packed``
+        (``pack_loop(..., agents=...)``, fresh); its first observation is written to row e."""
+        self._models[e], self._datas[e], self._loops[e] = plant.model._address, plant.data._address, packed.pointer
+        self._kept[e] = packed
+        self._lib.fm_observe_copy(self._datas[e], self._loops[e], len(self.agent_order), self.agent_order.ctypes.data,
+                                  self.q[e].ctypes.data, self.v[e].ctypes.data, self.obs[e].ctypes.data)
+
+    def step(self, skip: np.ndarray) -> None:
+        """One control period of every copy but those where ``skip`` is true, holding ``tau``."""
+        self._skip[:] = skip
+        self.status[:] = 0
+        self._lib.fm_step_copies(self.count, self._models, self._datas, self._loops, *self._arguments, self.threads,
+                                 self._mj_step)

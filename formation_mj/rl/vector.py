@@ -22,7 +22,6 @@ paper's hulls (crafts run their own loop): ``gymnasium.make_vec`` with
 
 from __future__ import annotations
 
-import ctypes
 import os
 import weakref
 from pathlib import Path
@@ -38,6 +37,7 @@ from formation_mj.config.scene import Scene
 from formation_mj.config.specs import run_spec
 from formation_mj.control.controller import PaperLaw
 from formation_mj.errors import FormationError, NativeUnavailable
+from formation_mj.native.loop import CompiledCopies
 from formation_mj.plants.mujoco_plant import MujocoPlant
 from formation_mj.rl.design import DIVERGED_REWARD, EpisodeDesign
 from formation_mj.rl.live_render import LiveRenderer
@@ -110,13 +110,6 @@ class FormationVectorEnv(VectorEnv):
             raise FormationError(f"{base.name}: the vector environment runs the paper's law on the paper's hulls "
                                  "in C; this scene has " + ("crafts" if crafts else f"the law {law.name!r}")
                                  + " (vectorization_mode='sync' vectorises FormationEnv for it)")
-        try:
-            from formation_mj import native
-
-            self._lib = native.load()
-            self._mj_step = ctypes.cast(native.mujoco_library().mj_step, ctypes.c_void_p)
-        except NativeUnavailable as exc:
-            raise FormationError(f"the vector environment needs the native engine: {exc}") from None
         modes = {"nextstep": AutoresetMode.NEXT_STEP, "samestep": AutoresetMode.SAME_STEP}
         key = autoreset_mode.value if isinstance(autoreset_mode, AutoresetMode) else str(autoreset_mode)
         mode = modes.get(key.replace("_", "").lower())
@@ -124,27 +117,22 @@ class FormationVectorEnv(VectorEnv):
             raise FormationError(f"autoreset_mode: must be 'next_step' or 'same_step' (or Gymnasium's "
                                  f"AutoresetMode of either), got {autoreset_mode!r}")
         self.metadata = {**self.metadata, "autoreset_mode": mode,
-                         "render_fps": round(1.0 / design.base.simulation.control_period)}
+                         "render_fps": round(1.0 / base.simulation.control_period)}
         if threads is None:
             threads = max(1, min(os.cpu_count() or 1, num_envs // MIN_COPIES_PER_THREAD))
         if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= num_envs:
             raise FormationError(f"threads: must be a whole number from 1 to num_envs ({num_envs}), got {threads!r}")
         self.num_envs, self.render_mode, self.threads = num_envs, render_mode, threads
+        order = base.topology.order
+        agents = np.array([order.index(name) for name in design.commanded], np.int32)
+        try:
+            self._c = CompiledCopies(num_envs, len(base.names), agents, sum(design.sizes), threads)
+        except NativeUnavailable as exc:
+            raise FormationError(f"the vector environment needs the native engine: {exc}") from None
         self.single_action_space, self.single_observation_space = design.action_space, design.observation_space
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        order = base.topology.order
-        self._agents = np.array([order.index(name) for name in design.commanded], np.int32)
-        self._width = sum(design.sizes)
-        n = len(base.names)
-        self._q, self._v = np.zeros((num_envs, n, 3)), np.zeros((num_envs, n, 3))
-        self._obs = np.zeros((num_envs, self._width))
-        self._errors = np.zeros((num_envs, len(design.commanded)))
-        self._status = np.zeros(num_envs, np.int32)
-        self._skip = np.zeros(num_envs, np.int32)
         self._ended = np.zeros(num_envs, bool)
-        pointers = ctypes.c_void_p * num_envs
-        self._models, self._datas, self._loops = pointers(), pointers(), pointers()
         self._copies: list[_Copy | None] = [None] * num_envs
         self._finalizer = weakref.finalize(self, _close_copies, self._copies)  # at exit too
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
@@ -152,14 +140,9 @@ class FormationVectorEnv(VectorEnv):
         self._renderers: dict[int, LiveRenderer] = {}  # by copy, made at its first render
         self._k = np.zeros(num_envs, np.int64)  # control instants of each copy's episode so far
         self._steps = np.zeros(num_envs, np.int64)  # and of its whole episode
-        self._tau = np.zeros((num_envs, len(self._agents), 2))  # the agents' inputs held, m/s^2 and rad/s^2
         self._period = base.simulation.control_period
         self._same_step = mode == AutoresetMode.SAME_STEP
         self._closed_or_new = True  # step needs a reset first
-        # fm_step_copies' arguments after the pointer arrays (the arrays live as long as the environment)
-        self._arguments = (self._skip.ctypes.data, len(self._agents), self._agents.ctypes.data, self._tau.ctypes.data,
-                           self._width, self._q.ctypes.data, self._v.ctypes.data, self._obs.ctypes.data,
-                           self._errors.ctypes.data, self._status.ctypes.data)
 
     # -- copies ---------------------------------------------------------------------------------
     def _restart(self, e: int) -> None:
@@ -170,14 +153,10 @@ class FormationVectorEnv(VectorEnv):
         self._copies[e] = None
         copy = _Copy(self.design, self._rngs[e])
         self._copies[e] = copy
-        self._models[e], self._datas[e] = copy.model._address, copy.data._address
-        self._loops[e] = copy.packed.pointer
+        self._c.attach(e, copy.plant, copy.packed)
         self._k[e], self._steps[e] = 0, copy.steps
-        obs = self._obs[e]
-        self._lib.fm_observe_copy(self._datas[e], self._loops[e], len(self._agents), self._agents.ctypes.data,
-                                  self._q[e].ctypes.data, self._v[e].ctypes.data, obs.ctypes.data)
         if self.render_mode:
-            self._history[e] = [self._q[e].copy()]
+            self._history[e] = [self._c.q[e].copy()]
             if e in self._renderers:
                 self._renderers[e].restart(copy.scene)
 
@@ -196,12 +175,12 @@ class FormationVectorEnv(VectorEnv):
             self._restart(e)
         self._ended[:] = False
         self._closed_or_new = False
-        return self._obs.astype(np.float32), {}
+        return self._c.obs.astype(np.float32), {}
 
     def step(self, actions):
         if self._closed_or_new:
             raise FormationError("FormationVectorEnv.step: call reset() first (before the first step, and after close())")
-        design, na = self.design, len(self._agents)
+        design, na, c = self.design, len(self.design.commanded), self._c
         try:
             batch = np.asarray(actions, dtype=float).reshape(self.num_envs, na, 2)
         except (TypeError, ValueError):
@@ -210,27 +189,24 @@ class FormationVectorEnv(VectorEnv):
         if not np.isfinite(batch).all():
             raise FormationError("FormationVectorEnv.step: the actions must be finite")
         action = np.clip(batch, -1.0, 1.0)
-        np.multiply(action, design.limits, out=self._tau)
+        np.multiply(action, design.limits, out=c.tau)
         ended = self._ended
         if ended.any():  # NEXT_STEP autoreset: this step only starts their next episode
             for e in np.flatnonzero(ended):
                 self._restart(int(e))
-        self._skip[:] = ended
-        self._status[:] = 0
-        self._lib.fm_step_copies(self.num_envs, self._models, self._datas, self._loops, *self._arguments,
-                                 self.threads, self._mj_step)
+        c.step(ended)
         stepped = ~ended
-        formation, effort = design.reward_terms(self._errors, action)
-        failed = stepped & (self._status != NativeStatus.OK.value)
+        formation, effort = design.reward_terms(c.errors, action)
+        failed = stepped & (c.status != NativeStatus.OK.value)
         rewards = np.where(stepped, formation + effort, 0.0)
-        terminated = stepped & design.terminated(self._errors)
+        terminated = stepped & design.terminated(c.errors)
         self._k += stepped & ~failed
         truncated = stepped & ~failed & (self._k >= self._steps)
         if self.render_mode:
             for e in np.flatnonzero(stepped & ~failed):
-                self._history[e].append(self._q[e].copy())
-        infos: dict[str, Any] = {"slot_errors_m": self._errors.copy(), "reward_formation": formation,
-                                 "reward_input": effort, "tau": self._tau.copy()}
+                self._history[e].append(c.q[e].copy())
+        infos: dict[str, Any] = {"slot_errors_m": c.errors.copy(), "reward_formation": formation,
+                                 "reward_input": effort, "tau": c.tau.copy()}
         if failed.any():
             rewards[failed] = infos["reward_formation"][failed] = DIVERGED_REWARD
             effort[failed] = 0.0
@@ -239,12 +215,12 @@ class FormationVectorEnv(VectorEnv):
             for e in np.flatnonzero(failed):
                 copy = self._copies[e]
                 problem = copy.plant.problem() if copy is not None and copy.plant is not None else ""
-                reasons[e] = native_reason(int(self._status[e]), self._k[e] * self._period, 0.0, problem)
+                reasons[e] = native_reason(int(c.status[e]), self._k[e] * self._period, 0.0, problem)
             infos["reason"], infos["_reason"] = reasons, failed
         for key in ("slot_errors_m", "reward_formation", "reward_input", "tau"):
             infos["_" + key] = stepped
         self._ended = terminated | truncated
-        obs = self._obs.astype(np.float32)
+        obs = c.obs.astype(np.float32)
         if self._same_step and self._ended.any():
             over = np.flatnonzero(self._ended)
             infos["final_info"] = {key: value.copy() for key, value in infos.items()}
@@ -253,7 +229,7 @@ class FormationVectorEnv(VectorEnv):
             infos["_final_obs"] = infos["_final_info"] = self._ended.copy()
             for e in over:
                 self._restart(int(e))
-            obs[over] = self._obs[over]
+            obs[over] = c.obs[over]
             self._ended = np.zeros(self.num_envs, bool)
         return obs, rewards, terminated, truncated, infos
 
