@@ -28,7 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 TESTS = ("tests/test_native.py", "tests/test_native_header.py", "tests/test_native_properties.py",
          "tests/test_formations.py", "tests/test_craft_plants.py::test_the_native_engine_computes_the_same_craft_forces",
          "tests/test_sea_plants.py::test_fleet_c_applies_each_load_as_python_does",
-         "tests/test_sea_plants.py::test_threads_split_a_large_fleets_sea_without_changing_a_bit")
+         "tests/test_sea_plants.py::test_threads_split_a_large_fleets_sea_without_changing_a_bit",
+         "tests/test_rl_vector.py")
 C = "formation_mj/native/fleet.c"
 MIRROR = "formation_mj/native/loop.py"  # the C loop's struct packed from the specs
 
@@ -49,6 +50,15 @@ MUTANTS = (
     Mutant("craft-cross-flow-moment-dropped", C, "      Ns += drag * x;", "      Ns += 0.0 * x;"),
     Mutant("craft-munk-moment-dropped", C, "(M[0] - M[1]) * u * v - M[2] * u * r", "-M[2] * u * r"),
     Mutant("craft-modulus-N_rv-on-abs-v", C, "Q[7] * ar * v", "Q[7] * av * v"),
+    # the vector learning environment (issue 24) in fleet.c
+    Mutant("rl-agent-inputs-swapped", C, "out->tau[2 * st->i] = c->agent_tau[2 * f], out->tau[2 * st->i + 1] = "
+           "c->agent_tau[2 * f + 1];", "out->tau[2 * st->i] = c->agent_tau[2 * f + 1], out->tau[2 * st->i + 1] = "
+           "c->agent_tau[2 * f];"),
+    Mutant("rl-observed-jerk-for-acceleration", C, "row[6] = msg[3], row[7] = msg[4];", "row[6] = msg[5], row[7] = msg[6];"),
+    Mutant("rl-slot-in-the-relayed-frame", C, "if (c->leader_frame) leader_frame(c, t, frame);\n  for (int l",
+           "if (0) leader_frame(c, t, frame);\n  for (int l"),
+    Mutant("rl-thread-ranges-overlap", C, "(int)((long)count * (k + 1) / threads)",
+           "(int)((long)count * (k + 1) / threads + (k + 1 < threads))"),
     # the sea and wind (issue 23) in fleet.c
     Mutant("sea-yaw-sinc-slope-sign", C, "*slope = (cs - *value) * inverse;", "*slope = (*value - cs) * inverse;"),
     Mutant("sea-wave-damping-dropped", C, "Y += sway_unit * i0 * (dyl * ct - my * w[1] * st);",

@@ -133,9 +133,10 @@ class EpisodeDesign:
         """``(formation, input)`` terms of the reward, each (...,) over the last axes of
         ``errors`` (..., commanded) m and ``action`` (..., commanded, 2): ``-sum e^2`` and
         ``-input_weight * sum a^2``."""
-        formation = -np.sum(np.square(errors), axis=-1)
-        return formation, -self.input_weight * np.sum(np.square(action), axis=(-2, -1))
+        formation = -np.add.reduce(errors * errors, axis=-1)  # the ufuncs' own reductions: no wrapper per call
+        return formation, -self.input_weight * np.add.reduce(action * action, axis=(-2, -1))
 
     def terminated(self, errors: np.ndarray) -> np.ndarray:
         """Whether a commanded follower is lost: a non-finite error or one above ``max_error_m``."""
-        return ~np.all(np.isfinite(errors), axis=-1) | (np.max(errors, axis=-1) > self.max_error_m)
+        return ~np.logical_and.reduce(np.isfinite(errors), axis=-1) | np.logical_or.reduce(
+            errors > self.max_error_m, axis=-1)

@@ -45,7 +45,7 @@ from formation_mj.rl.live_render import LiveRenderer
 __all__ = ["FormationVectorEnv", "MAX_COPIES"]
 
 MAX_COPIES = 200  # fleet.c registers at most 256 native plants in one process
-MIN_COPIES_PER_THREAD = 16  # fewer copies per thread: starting a thread costs more than it saves
+MIN_COPIES_PER_THREAD = 32  # fewer copies per thread: starting threads cost more than they saved (BENCHMARKS.md)
 
 
 class _Copy:
