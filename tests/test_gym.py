@@ -104,3 +104,22 @@ def test_step_before_reset_bad_actions_and_bad_options_are_one_line_errors():
                           ("max_error_m", 0.0)):
         with pytest.raises(FormationError, match=f"{option}: must be a finite number"):
             FormationEnv("paper_triangle", "vessel1", plant="model", **{option: value})
+
+
+def test_an_environment_never_seeded_runs_the_scenes_seed_and_still_draws_start_noise():
+    from formation_mj.rl import FormationVectorEnv
+
+    env = FormationEnv("paper_triangle", "vessel1", plant="model", start_noise_m=1.0)
+    try:
+        first, _ = env.reset()
+        assert env.scene.simulation.seed == env.base.simulation.seed
+        again, _ = env.reset()
+        assert not np.array_equal(first, again)  # a new start each episode, not the scene's own
+    finally:
+        env.close()
+    vector = FormationVectorEnv(2, "paper_triangle", "vessel1", start_noise_m=1.0)
+    try:
+        obs, _ = vector.reset()
+        assert not np.array_equal(obs[0], obs[1]) and vector._copies[0].scene.simulation.seed == 0
+    finally:
+        vector.close()

@@ -56,4 +56,8 @@ def test_the_episode_ends_for_every_agent_and_a_step_after_it_is_an_error():
     env.reset(seed=2)
     with pytest.raises(FormationError, match="no action for vessel2"):
         env.step({})
+    with pytest.raises(FormationError, match="must be 2 numbers, got vessel2: \\(3,\\)"):
+        env.step({"vessel2": np.zeros(3)})
     env.close()
+    with pytest.raises(FormationError, match="call reset"):
+        env.step({"vessel2": np.zeros(2)})

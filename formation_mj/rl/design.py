@@ -100,16 +100,15 @@ class EpisodeDesign:
         return spaces.Box(-np.inf, np.inf, shape=(sum(self.sizes),), dtype=np.float32)
 
     # -- episodes -----------------------------------------------------------------------------
-    def episode_scene(self, rng: np.random.Generator | None) -> Scene:
-        """The scene of a new episode: with a generator (the environment was seeded), its
-        own seed for disturbances, faults and sea, then the start noise (if any) drawn from
-        it; without one, the base scene's seed (and no draw: ``start_noise_m`` needs a seed)."""
+    def episode_scene(self, rng: np.random.Generator, reseed: bool) -> Scene:
+        """The scene of a new episode: with ``reseed`` (the environment was given a seed),
+        its own seed for disturbances, faults and sea drawn from ``rng``, else the base
+        scene's; then the start noise (if any) drawn from ``rng``."""
         scene = self.base
-        if rng is None:
-            return scene
-        drawn = int(rng.integers(0, 2**31 - 1))
-        scene = dataclasses.replace(scene, simulation=dataclasses.replace(scene.simulation, seed=drawn),
-                                    network=dataclasses.replace(scene.network, seed=drawn))
+        if reseed:
+            drawn = int(rng.integers(0, 2**31 - 1))
+            scene = dataclasses.replace(scene, simulation=dataclasses.replace(scene.simulation, seed=drawn),
+                                        network=dataclasses.replace(scene.network, seed=drawn))
         if self.start_noise_m:
             vessels = tuple(dataclasses.replace(v, position=tuple(np.add(v.position, rng.uniform(
                 -self.start_noise_m, self.start_noise_m, 2)).tolist())) if v.name in self.commanded else v

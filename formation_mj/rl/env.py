@@ -102,7 +102,7 @@ class FormationEnv(gymnasium.Env):
         super().reset(seed=seed)
         self._seeded = self._seeded or seed is not None
         _close_all({"loop": self._held.pop("loop", None)})
-        self.scene = self.design.episode_scene(self.np_random if self._seeded else None)
+        self.scene = self.design.episode_scene(self.np_random, self._seeded)
         spec = run_spec(self.scene)
         laws = spec.control.build_laws()
         setups = spec.control.follower_setups()

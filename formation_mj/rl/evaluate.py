@@ -93,7 +93,7 @@ def law_scores(design: EpisodeDesign, law: str, seeds: Sequence[int], plant: str
     scores = []
     commanded = list(design.commanded)
     for seed in seeds:
-        scene = design.episode_scene(seeding.np_random(int(seed))[0])
+        scene = design.episode_scene(seeding.np_random(int(seed))[0], reseed=True)
         spec = run_spec(scene)
         laws = spec.control.build_laws()
         theirs = simulation.follower_laws(scene, simulation.law_spec(scene, law))

@@ -73,7 +73,13 @@ class FormationParallelEnv(ParallelEnv):
         missing = [name for name in self.agents if name not in actions]
         if missing:
             raise FormationError(f"FormationParallelEnv.step: no action for {', '.join(missing)}")
-        action = np.concatenate([np.asarray(actions[name], dtype=float).reshape(2) for name in self.possible_agents])
+        try:
+            action = np.concatenate([np.asarray(actions[name], dtype=float).reshape(2)
+                                     for name in self.possible_agents])
+        except (TypeError, ValueError):
+            raise FormationError("FormationParallelEnv.step: each agent's action must be 2 numbers, got "
+                                 + ", ".join(f"{name}: {np.shape(actions[name])}" for name in self.possible_agents))
+
         obs, _, terminated, truncated, info = self.env.step(action)
         design = self.env.design
         clipped = np.clip(action.reshape(-1, 2), -1.0, 1.0)
@@ -104,6 +110,7 @@ class FormationParallelEnv(ParallelEnv):
         return self.env.render()
 
     def close(self) -> None:
+        self.agents = []
         self.env.close()
 
     def _split(self, obs: np.ndarray) -> dict[str, np.ndarray]:

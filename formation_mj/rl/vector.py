@@ -51,10 +51,10 @@ MIN_COPIES_PER_THREAD = 32  # fewer copies per thread: starting threads cost mor
 class _Copy:
     """One copy's plant (entered) and packed loop, its generator and its episode's scene."""
 
-    def __init__(self, design: EpisodeDesign, rng: np.random.Generator | None):
+    def __init__(self, design: EpisodeDesign, rng: np.random.Generator, reseed: bool):
         from formation_mj.native.loop import pack_loop
 
-        self.scene = design.episode_scene(rng)
+        self.scene = design.episode_scene(rng, reseed)
         spec = run_spec(self.scene)
         plant = MujocoPlant(spec.plant, engine="native").__enter__()
         self.plant: MujocoPlant | None = plant
@@ -135,7 +135,10 @@ class FormationVectorEnv(VectorEnv):
         self._ended = np.zeros(num_envs, bool)
         self._copies: list[_Copy | None] = [None] * num_envs
         self._finalizer = weakref.finalize(self, _close_copies, self._copies)  # at exit too
-        self._rngs: list[np.random.Generator | None] = [None] * num_envs
+        # each copy's generator, as a FormationEnv's: random until reset gives it a seed, which
+        # then also draws each episode's seed of disturbances, faults and sea
+        self._rngs = [seeding.np_random()[0] for _ in range(num_envs)]
+        self._seeded = [False] * num_envs
         self._history: list[list[np.ndarray]] = [[] for _ in range(num_envs)]
         self._renderers: dict[int, LiveRenderer] = {}  # by copy, made at its first render
         self._k = np.zeros(num_envs, np.int64)  # control instants of each copy's episode so far
@@ -151,7 +154,7 @@ class FormationVectorEnv(VectorEnv):
         if old is not None:
             old.close()
         self._copies[e] = None
-        copy = _Copy(self.design, self._rngs[e])
+        copy = _Copy(self.design, self._rngs[e], self._seeded[e])
         self._copies[e] = copy
         self._c.attach(e, copy.plant, copy.packed)
         self._k[e], self._steps[e] = 0, copy.steps
@@ -163,14 +166,15 @@ class FormationVectorEnv(VectorEnv):
     # -- Gymnasium API ----------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         """Every copy's new episode. ``seed``: an int (copy e gets ``seed + e``), one per copy,
-        or None (each copy's generator goes on; never seeded: the scene's own seed)."""
+        or None (each copy's generator goes on; a copy never seeded runs the scene's own
+        seed, and draws any start noise from a random generator, as ``FormationEnv``)."""
         if seed is not None:
             seeds = [seed + e for e in range(self.num_envs)] if isinstance(seed, int) else list(seed)
             if len(seeds) != self.num_envs:
                 raise FormationError(f"reset: {len(seeds)} seeds for {self.num_envs} copies")
             for e, s in enumerate(seeds):
                 if s is not None:
-                    self._rngs[e] = seeding.np_random(s)[0]
+                    self._rngs[e], self._seeded[e] = seeding.np_random(s)[0], True
         for e in range(self.num_envs):
             self._restart(e)
         self._ended[:] = False
