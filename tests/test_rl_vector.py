@@ -98,17 +98,22 @@ def test_next_step_autoreset_starts_the_next_episode_as_a_single_environment_wou
 def test_same_step_autoreset_hands_the_last_observation_in_the_infos():
     scene = short(paper_scene(), 0.03)
     vector = FormationVectorEnv(2, scene, "vessel2", start_noise_m=0.5, autoreset_mode="same_step")
+    single = FormationEnv(scene, "vessel2", start_noise_m=0.5)  # copy 0's episodes
     try:
         first, _ = vector.reset(seed=0)
+        single.reset(seed=0)
         for _ in range(3):
             obs, rewards, terminated, truncated, infos = vector.step(np.zeros((2, 2)))
+            last, _, _, _, info = single.step(np.zeros(2))
         assert truncated.all() and infos["_final_obs"].all()
-        assert not np.array_equal(infos["final_obs"][0], obs[0])  # the old episode's last, the new one's first
-        np.testing.assert_array_equal(infos["final_info"]["slot_errors_m"], infos["slot_errors_m"])
+        np.testing.assert_allclose(infos["final_obs"][0], last, rtol=1e-6, atol=1e-6)  # the episode's last
+        np.testing.assert_allclose(infos["final_info"]["slot_errors_m"][0], info["slot_errors_m"], atol=1e-12)
+        next_first, _ = single.reset()
+        np.testing.assert_array_equal(obs[0], next_first)  # and the next one's first, in the same step
         obs, rewards, terminated, truncated, infos = vector.step(np.zeros((2, 2)))
         assert np.all(rewards != 0.0) and not truncated.any()  # stepped at once: no wasted step
     finally:
-        vector.close()
+        vector.close(), single.close()
 
 
 def test_a_copy_that_fails_terminates_alone_with_its_reason():

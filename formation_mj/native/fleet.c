@@ -820,7 +820,8 @@ static int network_step(fm_loop* c, double t, const double* q, const double* v, 
     }
     double frame[4] = {0, 0, 0, 0};
     int framed = c->leader_frame && received_frame(c, f, msgs, frame);
-    memcpy(c->received + FM_MSG * start, msgs, sizeof(double) * FM_MSG * (c->link_start[f + 1] - start));
+    if (c->agent[f])  // what it heard: the agent's next observation (agent_observation)
+      memcpy(c->received + FM_MSG * start, msgs, sizeof(double) * FM_MSG * (c->link_start[f + 1] - start));
     follower_instant st = {.f = f, .i = i, .t = t, .heading = q[3 * i + 2], .v = v + 3 * i,
                            .frame = framed ? frame : 0, .rel = rel, .msgs = msgs};
     if (c->agent[f]) agent_input(c, &st, &out);
@@ -985,8 +986,21 @@ static double slot_error(const fm_loop* c, int f, double t, const double* q) {
     link_offsets(c, l, t, frame, d);
     for (int a = 0; a < 2; a++) sum[a] += c->weight[l] * (q[3 * j + a] - q[3 * i + a] + d[a]);
   }
+  // p_i - p_bar_i as simulation.slots rounds it: p_bar_i = p_i + sum first
   double dx = q[3 * i] - (q[3 * i] + sum[0]), dy = q[3 * i + 1] - (q[3 * i + 1] + sum[1]);
   return sqrt(dx * dx + dy * dy);
+}
+
+// The agents' observations (agent_observation, one after another) at time t into obs, and
+// their slot errors into error (NULL: none)
+static void observe_agents(const fm_loop* c, int na, const int* agent_order, double t, const double* q,
+                           const double* v, double* obs, double* error) {
+  for (int a = 0, col = 0; a < na; a++) {
+    int f = agent_order[a];
+    agent_observation(c, f, t, q, v, obs + col);
+    if (error) error[a] = slot_error(c, f, t, q);
+    col += 5 + 8 * (c->link_start[f + 1] - c->link_start[f]);
+  }
 }
 
 // fm_step_copies' arguments; a thread steps copies start .. stop - 1
@@ -1019,12 +1033,7 @@ static void step_copy_range(const copies_job* job) {
     if (!s && !(s = hold(job->m[e], job->d[e], ce, u, job->mj_step))) fm_state(job->d[e], n, ce->qadr, ce->dadr, qe, ve);
     t = s ? t0 : ce->instant * ce->period;  // failed: the last trusted state, observed at t0
     job->status[e] = s;
-    for (int a = 0, col = 0; a < na; a++) {
-      int f = job->agent_order[a];
-      agent_observation(ce, f, t, qe, ve, job->obs + (long)e * job->width + col);
-      job->error[(long)e * na + a] = slot_error(ce, f, t, qe);
-      col += 5 + 8 * (ce->link_start[f + 1] - ce->link_start[f]);
-    }
+    observe_agents(ce, na, job->agent_order, t, qe, ve, job->obs + (long)e * job->width, job->error + (long)e * na);
   }
 }
 
@@ -1065,11 +1074,7 @@ void fm_step_copies(int count, mjModel** m, mjData** d, fm_loop** c, const int* 
 void fm_observe_copy(const mjData* d, const fm_loop* c, int na, const int* agent_order, double* q, double* v,
                      double* obs) {
   fm_state(d, c->n, c->qadr, c->dadr, q, v);
-  for (int a = 0, col = 0; a < na; a++) {
-    int f = agent_order[a];
-    agent_observation(c, f, c->instant * c->period, q, v, obs + col);
-    col += 5 + 8 * (c->link_start[f + 1] - c->link_start[f]);
-  }
+  observe_agents(c, na, agent_order, c->instant * c->period, q, v, obs, 0);
 }
 
 // MujocoPlant.advance with native forces, for laws whose loop runs in Python: n physics
