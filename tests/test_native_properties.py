@@ -94,6 +94,26 @@ def test_disturbances(lib, paper, t):
     np.testing.assert_allclose(out, field(t), rtol=1e-13, atol=1e-15)
 
 
+def test_vectorised_sines_match_libm(lib):
+    """fleet.c's sincos_many (the sea's and gusts' phases) against numpy's sine and cosine: within
+    a few ulps of 1 over each decade of angles up to its reduction's limit, then libm's own (beyond
+    1e6 rad, and NaN), for chunk lengths that are not multiples of the vector width."""
+    rng = np.random.default_rng(11)
+    for scale in (1e-9, 1e-3, 0.7, 3.0, 50.0, 1e3, 1e5, 9.9e5, 1e7):
+        for count in (1, 3, 64, 257):
+            x = rng.uniform(-scale, scale, count)
+            x[0] = 0.0 if count > 2 else x[0]
+            s, c = np.empty(count), np.empty(count)
+            lib.fm_probe_sincos(_ptr(x), _ptr(s), _ptr(c), count)
+            assert np.max(np.abs(s - np.sin(x))) <= 4.5e-16 and np.max(np.abs(c - np.cos(x))) <= 4.5e-16, (scale, count)
+            assert np.all(s**2 + c**2 - 1.0 < 1e-15)
+    x = np.array([0.0, np.pi / 2, np.pi, -np.pi / 4, np.nan, 3.0])
+    s, c = np.empty(6), np.empty(6)
+    lib.fm_probe_sincos(_ptr(x), _ptr(s), _ptr(c), 6)
+    assert np.isnan(s[4]) and np.isnan(c[4])
+    np.testing.assert_allclose(s[[0, 1, 2, 3, 5]], np.sin(x[[0, 1, 2, 3, 5]]), rtol=0, atol=2.3e-16)
+
+
 @SETTINGS
 @given(t=st.floats(0.0, 110.0))
 def test_leader_schedule(lib, paper, t):

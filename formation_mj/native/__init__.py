@@ -34,7 +34,7 @@ __all__ = ["NativeUnavailable", "load", "mujoco_library", "timers_off", "SOURCE"
 SOURCE = Path(__file__).with_name("fleet.c")
 HEADER = Path(__file__).with_name("fleet.h")  # the structs and codes shared with Python (native.header)
 # no FMA contraction and no fast-math: the same rounding as numpy's double arithmetic
-FLAGS = ("-O2", "-std=gnu11", "-fPIC", "-shared", "-pthread", "-ffp-contract=off", "-fno-fast-math")
+FLAGS = ("-O3", "-std=gnu11", "-fPIC", "-shared", "-pthread", "-ffp-contract=off", "-fno-fast-math", "-fno-trapping-math")
 
 
 def _cache_dir() -> Path:
@@ -207,7 +207,8 @@ def _declare_probes(lib: ctypes.CDLL) -> None:
     p, i, d = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
     signatures = {
         "fm_probe_body_acceleration": (None, [p, i, p, p]), "fm_probe_jacobian": (None, [p, i, p, p]),
-        "fm_probe_disturbance": (None, [p, d, p]), "fm_probe_targets": (None, [p, d, p]),
+        "fm_probe_disturbance": (None, [p, d, p]), "fm_probe_sincos": (None, [p, p, p, i]),
+        "fm_probe_targets": (None, [p, d, p]),
         "fm_probe_broadcast": (None, [p, i, d, p, p, p]), "fm_probe_feasible_motion": (i, [p, i, d, p, p, p, p]),
         "fm_probe_network_step": (i, [p, d] + [p] * 9),
         "fm_uniform": (d, [ctypes.c_uint64] * 4), "fm_normal": (d, [ctypes.c_uint64] * 4),

@@ -97,53 +97,120 @@ static void current_at(const fm_forces* f, const double p[2], const double pdot[
 // ---------------------------------------------------------------------------------------
 // environment/: the sea's and the wind's body-frame force on craft i
 
-// sin(s) / s and its derivative (wave_loads._sinc, _sinc_derivative), one sine and cosine for both
-static void sinc_pair(double s, double* value, double* slope) {
-  if (fabs(s) < 1e-4) {
-    *value = s == 0.0 ? 1.0 : sin(s) / s;
-    *slope = -s / 3.0;
+// Sines and cosines of n angles at once, written without branches so that the compiler
+// vectorises the loop (with AVX2 where the CPU has it: GCC's target_clones picks at load time;
+// -ffp-contract=off keeps both clones' results bit-identical). Cody and Waite's reduction by
+// pi/2 in three 33-bit parts (each q * part is exact for |q| < 2^20) and the minimax kernels of
+// fdlibm's k_sin.c and k_cos.c (Sun Microsystems, 1993) on [-pi/4, pi/4]: within 4e-16 of
+// libm's sincos (tests/test_native.py). Angles beyond FAST_TRIG_LIMIT go to libm.
+#define FAST_TRIG_LIMIT 1.0e6
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define FM_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define FM_VECTOR_CLONES
+#endif
+FM_VECTOR_CLONES static void sincos_many(const double* restrict x, double* restrict s, double* restrict c, int n) {
+  const double two_over_pi = 6.36619772367581382433e-01, shifter = 6755399441055744.0;  // 1.5 * 2^52
+  const double p1 = 1.57079632673412561417e+00, p2 = 6.07710050630396597660e-11, p3 = 2.02226624871116645580e-21;
+  const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03, S3 = -1.98412698298579493134e-04,
+               S4 = 2.75573137070700676789e-06, S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+  const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03, C3 = 2.48015872894767294178e-05,
+               C4 = -2.75573143513906633035e-07, C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+  int far = 0;
+  for (int k = 0; k < n; k++) far |= !(fabs(x[k]) <= FAST_TRIG_LIMIT);  // NaN too
+  if (far) {
+    for (int k = 0; k < n; k++) sincos(x[k], s + k, c + k);
     return;
   }
-  double sn, cs, inverse = 1.0 / s;
-  sincos(s, &sn, &cs);
-  *value = sn * inverse;
-  *slope = (cs - *value) * inverse;  // (s cos s - sin s) / s^2
+  for (int k = 0; k < n; k++) {
+    double q = (x[k] * two_over_pi + shifter) - shifter;  // the nearest integer to x / (pi / 2)
+    double r = ((x[k] - q * p1) - q * p2) - q * p3, z = r * r;
+    double sr = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
+    double cr = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    int quadrant = (int)q;
+    double a = (quadrant & 1) ? cr : sr, b = (quadrant & 1) ? sr : cr;
+    s[k] = (quadrant & 2) ? -a : a;
+    c[k] = ((quadrant + 1) & 2) ? -b : b;
+  }
 }
 
-// wave_loads.WaveLoads.first_order + drift for vessel i at pose (x, y, heading), added to out
-static void wave_force(const fm_forces* f, int i, double t, double x, double y, double heading, double out[3]) {
+// The sum of a[0..n), four running sums at once (the compiler vectorises it; numpy's own sums
+// are pairwise, so neither order is the reference's: they agree to round-off)
+static inline __attribute__((always_inline)) double sum_of(const double* a, int n) {
+  double lane[4] = {0.0, 0.0, 0.0, 0.0};
+  int j = 0;
+  for (; j + 4 <= n; j += 4)
+    for (int l = 0; l < 4; l++) lane[l] += a[j + l];
+  for (int l = 0; j < n; j++, l++) lane[l] += a[j];
+  return (lane[0] + lane[1]) + (lane[2] + lane[3]);
+}
+
+#define WAVE_CHUNK 64  // components per pass: a chunk's angles go through sincos_many at once
+enum { SURGE, SWAY, YAW, AHEAD_X_RE, AHEAD_X_IM, ASTERN_X_RE, ASTERN_X_IM,
+       AHEAD_Y_RE, AHEAD_Y_IM, ASTERN_Y_RE, ASTERN_Y_IM, WAVE_TERMS };
+
+// Each component's phase at the hull at (x, y) at time t, the cosine and sine of its direction
+// relative to the heading chi = beta - heading, and its strip integrals' argument k L cos(chi) / 2,
+// for components [first, first + count) (restrict: the outputs alias nothing, so this vectorises)
+static inline __attribute__((always_inline)) void wave_angles(const fm_forces* f, int first, int count, double t, double x, double y, double ch, double sh,
+                        double L, double* restrict theta, double* restrict half, double* restrict cchi,
+                        double* restrict schi) {
+  int nw = f->nwave;
+  const double *omega = f->wave + nw + first, *kx = omega + nw, *ky = kx + nw, *wavenumber = ky + nw;
+  const double *phase = wavenumber + nw, *cb = f->wbeta + first, *sb = cb + nw;
+  for (int j = 0; j < count; j++) {
+    double cos_chi = cb[j] * ch + sb[j] * sh;
+    theta[j] = omega[j] * t + phase[j] - (x * kx[j] + y * ky[j]);
+    cchi[j] = cos_chi, schi[j] = sb[j] * ch - cb[j] * sh, half[j] = 0.5 * wavenumber[j] * cos_chi * L;
+  }
+}
+
+// wave_loads.WaveLoads.first_order + drift for vessel i at pose (x, y, heading), added to out:
+// per component, its phase at the hull and its strip integrals' sinc(k L cos(chi) / 2) and
+// derivative; then each term's sum over the components. Branch-free loops (vectorised).
+FM_VECTOR_CLONES static void wave_force(const fm_forces* f, int i, double t, double x, double y, double heading, double out[3]) {
   const double* h = f->whull + 7 * i;
   double L = h[0], B = h[1], mx = h[2], my = h[3], dxl = h[4], dyl = h[5], half_l2 = h[6];
-  double ch = cos(heading), sh = sin(heading), X = 0, Y = 0, N = 0;
-  double ahead[2][2] = {{0, 0}, {0, 0}}, astern[2][2] = {{0, 0}, {0, 0}};  // [axis][re, im]
-  double root[2] = {sqrt(B), sqrt(L)};
-  for (int k = 0; k < f->nwave; k++) {
-    const double* w = f->wave + 6 * k;
-    const double* c = f->wcomp + 2 * ((long)i * f->nwave + k);
-    double theta = w[1] * t + w[5] - (x * w[2] + y * w[3]);
-    double cb = f->wbeta[2 * k], sb = f->wbeta[2 * k + 1];
-    double cchi = cb * ch + sb * sh, schi = sb * ch - cb * sh;  // chi = beta - heading
-    double halfk = 0.5 * w[4] * cchi * L, speed = w[1] * w[0] * c[0];
-    double ct, st, sv, sd;
-    sincos(theta, &st, &ct);
-    sinc_pair(halfk, &sv, &sd);
-    double i0 = L * sv, j1 = half_l2 * sd;
-    X += cchi * i0 * speed * (dxl * ct - mx * w[1] * st);
-    double sway_unit = schi * speed;
-    Y += sway_unit * i0 * (dyl * ct - my * w[1] * st);
-    N += sway_unit * j1 * (-my * w[1] * ct - dyl * st);
-    double proj[2] = {cchi, schi};
-    for (int a = 0; a < 2; a++) {
-      double weight = c[1] * fabs(proj[a]) * root[a];
-      double (*sum)[2] = proj[a] > 0 ? ahead : astern;
-      if (proj[a] != 0.0) sum[a][0] += weight * ct, sum[a][1] += weight * st;
+  double ch = cos(heading), sh = sin(heading), root_b = sqrt(B), root_l = sqrt(L);
+  double theta[WAVE_CHUNK], half[WAVE_CHUNK], cchi[WAVE_CHUNK], schi[WAVE_CHUNK];
+  double st[WAVE_CHUNK], ct[WAVE_CHUNK], s_half[WAVE_CHUNK], c_half[WAVE_CHUNK];
+  double term[WAVE_TERMS][WAVE_CHUNK], total[WAVE_TERMS] = {0};
+  for (int first = 0; first < f->nwave; first += WAVE_CHUNK) {
+    int count = f->nwave - first < WAVE_CHUNK ? f->nwave - first : WAVE_CHUNK;
+    int nw = f->nwave;
+    const double *amplitude = f->wave + first, *omega = amplitude + nw;
+    const double *depth_mean = f->wcomp + (long)i * 2 * nw + first, *root_amplitude = depth_mean + nw;
+    wave_angles(f, first, count, t, x, y, ch, sh, L, theta, half, cchi, schi);
+    sincos_many(theta, st, ct, count);
+    sincos_many(half, s_half, c_half, count);
+    for (int j = 0; j < count; j++) {
+      // sinc(s) and its derivative (wave_loads._sinc, _sinc_derivative): s cos s - sin s over s^2
+      double s = half[j], inverse = 1.0 / (s == 0.0 ? 1.0 : s);
+      double sv = s == 0.0 ? 1.0 : s_half[j] * inverse;
+      double sd_small = -s / 3.0, sd_large = (c_half[j] - sv) * inverse;
+      double sd = isless(fabs(s), 1e-4) ? sd_small : sd_large;  // quiet comparisons: no branch
+      double w = omega[j], speed = w * amplitude[j] * depth_mean[j], i0 = L * sv, j1 = half_l2 * sd;
+      double sway_unit = schi[j] * speed;
+      term[SURGE][j] = cchi[j] * i0 * speed * (dxl * ct[j] - mx * w * st[j]);
+      term[SWAY][j] = sway_unit * i0 * (dyl * ct[j] - my * w * st[j]);
+      term[YAW][j] = sway_unit * j1 * (-my * w * ct[j] - dyl * st[j]);
+      // drift: the reflected amplitude of the waves met on each side, ahead (+) and astern (-)
+      double wx = root_amplitude[j] * fabs(cchi[j]) * root_b, wy = root_amplitude[j] * fabs(schi[j]) * root_l;
+      double ax = isgreater(cchi[j], 0.0) ? wx : 0.0, bx = isless(cchi[j], 0.0) ? wx : 0.0;
+      double ay = isgreater(schi[j], 0.0) ? wy : 0.0, by = isless(schi[j], 0.0) ? wy : 0.0;
+      term[AHEAD_X_RE][j] = ax * ct[j], term[AHEAD_X_IM][j] = ax * st[j];
+      term[ASTERN_X_RE][j] = bx * ct[j], term[ASTERN_X_IM][j] = bx * st[j];
+      term[AHEAD_Y_RE][j] = ay * ct[j], term[AHEAD_Y_IM][j] = ay * st[j];
+      term[ASTERN_Y_RE][j] = by * ct[j], term[ASTERN_Y_IM][j] = by * st[j];
     }
+    for (int q = 0; q < WAVE_TERMS; q++) total[q] += sum_of(term[q], count);
   }
-  out[0] += X + (ahead[0][0] * ahead[0][0] + ahead[0][1] * ahead[0][1]) -
-            (astern[0][0] * astern[0][0] + astern[0][1] * astern[0][1]);
-  out[1] += Y + (ahead[1][0] * ahead[1][0] + ahead[1][1] * ahead[1][1]) -
-            (astern[1][0] * astern[1][0] + astern[1][1] * astern[1][1]);
-  out[2] += N;
+  double* T = total;
+  out[0] += T[SURGE] + (T[AHEAD_X_RE] * T[AHEAD_X_RE] + T[AHEAD_X_IM] * T[AHEAD_X_IM]) -
+            (T[ASTERN_X_RE] * T[ASTERN_X_RE] + T[ASTERN_X_IM] * T[ASTERN_X_IM]);
+  out[1] += T[SWAY] + (T[AHEAD_Y_RE] * T[AHEAD_Y_RE] + T[AHEAD_Y_IM] * T[AHEAD_Y_IM]) -
+            (T[ASTERN_Y_RE] * T[ASTERN_Y_RE] + T[ASTERN_Y_IM] * T[ASTERN_Y_IM]);
+  out[2] += T[YAW];
 }
 
 // wind.WindGusts.speed and wind.blendermann_loads for vessel i, added to out
@@ -152,9 +219,14 @@ static void wind_force(const fm_forces* f, int i, double t, double x, double y, 
   double speed = f->air_speed;
   if (f->ngust) {
     double delay = (x * f->air_dir[0] + y * f->air_dir[1]) / f->air_speed;
-    for (int k = 0; k < f->ngust; k++) {
-      const double* g = f->gust + 3 * k;
-      speed += g[0] * cos((t - delay) * g[1] + g[2]);
+    const double *amplitude = f->gust, *omega = amplitude + f->ngust, *phase = omega + f->ngust;
+    double angle[WAVE_CHUNK], sn[WAVE_CHUNK], cs[WAVE_CHUNK];
+    for (int first = 0; first < f->ngust; first += WAVE_CHUNK) {
+      int count = f->ngust - first < WAVE_CHUNK ? f->ngust - first : WAVE_CHUNK;
+      for (int j = 0; j < count; j++) angle[j] = (t - delay) * omega[first + j] + phase[first + j];
+      sincos_many(angle, sn, cs, count);
+      for (int j = 0; j < count; j++) cs[j] *= amplitude[first + j];
+      speed += sum_of(cs, count);
     }
   }
   double cd = f->air_dir[0] * cos(heading) + f->air_dir[1] * sin(heading);  // the wind in the body frame
@@ -1149,6 +1221,7 @@ void fm_probe_jacobian(const fm_coeffs* c, int i, const double v[3], double J[9]
 }
 
 void fm_probe_disturbance(const fm_forces* f, double t, double* out) { disturbance(f, t, out); }
+void fm_probe_sincos(const double* x, double* s, double* c, int n) { sincos_many(x, s, c, n); }
 
 void fm_probe_targets(const fm_loop* c, double t, double out[5]) { targets(c, t, out); }
 

@@ -61,13 +61,13 @@
   FIELD(IN_INT, tact)           /* (P,) data.act address of each thruster's shaft speed */ \
   /* environment.EnvironmentField on crafts: waves (first order, drift) and wind, body forces */ \
   FIELD(INT, nwave)             /* wave components (0: no sea) */ \
-  FIELD(IN_DOUBLE, wave)        /* (nwave, 6) amplitude, omega, k cos beta, k sin beta, k, phase */ \
-  FIELD(IN_DOUBLE, wbeta)       /* (nwave, 2) cos beta, sin beta */ \
+  FIELD(IN_DOUBLE, wave)        /* (6, nwave) rows: amplitude, omega, k cos beta, k sin beta, k, phase */ \
+  FIELD(IN_DOUBLE, wbeta)       /* (2, nwave) rows: cos beta, sin beta */ \
   FIELD(IN_DOUBLE, whull)       /* (n, 7) L, B, surge mass, sway mass, surge damping, sway damping (per L), L^2 / 2 */ \
-  FIELD(IN_DOUBLE, wcomp)       /* (n, nwave, 2) draft mean (1 - e^-kT) / kT, a sqrt(rho g R^2 / 2) */ \
+  FIELD(IN_DOUBLE, wcomp)       /* (n, 2, nwave) rows: draft mean (1 - e^-kT) / kT, a sqrt(rho g R^2 / 2) */ \
   FIELD(INT, air)               /* 1: wind */ \
   FIELD(INT, ngust) \
-  FIELD(IN_DOUBLE, gust)        /* (ngust, 3) amplitude m/s, omega rad/s, phase rad */ \
+  FIELD(IN_DOUBLE, gust)        /* (3, ngust) rows: amplitude m/s, omega rad/s, phase rad */ \
   FIELD(DOUBLE, air_speed)      /* mean, m/s */ \
   FIELD(DOUBLE2, air_dir)       /* cos, sin of the direction it blows toward */ \
   FIELD(IN_DOUBLE, airhull)     /* (n, 8) A_F, A_L, L, s_L, CD_t, CD_l head, CD_l stern, delta */ \

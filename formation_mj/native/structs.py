@@ -159,13 +159,13 @@ def _pack_environment(f, keep: Keeper, environment) -> None:
         c = waves.components
         f.nwave = len(c.amplitude)
         f.wave = keep(np.stack([c.amplitude, c.frequency, c.wavenumber * np.cos(c.direction),
-                                c.wavenumber * np.sin(c.direction), c.wavenumber, c.phase], axis=1))
-        f.wbeta = keep(np.stack([np.cos(c.direction), np.sin(c.direction)], axis=1))
+                                c.wavenumber * np.sin(c.direction), c.wavenumber, c.phase]))
+        f.wbeta = keep(np.stack([np.cos(c.direction), np.sin(c.direction)]))
         length = waves.length[:, 0]
         f.whull = keep(np.stack([length, waves.beam[:, 0], waves.surge_mass[:, 0] / length,
                                  waves.sway_mass[:, 0] / length, waves.surge_damping[:, 0] / length,
                                  waves.sway_damping[:, 0] / length, 0.5 * length**2], axis=1))
-        f.wcomp = keep(np.stack([waves.depth_mean, waves.root_amplitude], axis=2))  # (n, nwave, 2)
+        f.wcomp = keep(np.stack([waves.depth_mean, waves.root_amplitude], axis=1))  # (n, 2, nwave)
     f.threads = environment_threads()
     gusts = None if environment is None else environment.gusts
     f.air = int(gusts is not None)
@@ -173,7 +173,7 @@ def _pack_environment(f, keep: Keeper, environment) -> None:
         f.ngust, f.gust, f.airhull = 0, keep(np.zeros(1)), keep(np.zeros(1))
         return
     f.ngust = len(gusts.amplitude)
-    f.gust = keep(np.stack([gusts.amplitude, gusts.frequency, gusts.phase], axis=1))
+    f.gust = keep(np.stack([gusts.amplitude, gusts.frequency, gusts.phase]))
     f.air_speed = gusts.mean_speed
     f.air_dir[:] = (np.cos(gusts.direction), np.sin(gusts.direction))
     f.airhull = keep([(h.frontal_area, h.lateral_area, h.length, h.lateral_centroid, h.cd_transverse,
