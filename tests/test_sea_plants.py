@@ -169,14 +169,6 @@ def test_bad_sea_and_wind_keys_are_named(setting, message):
     assert message in str(error.value) and "\n" not in str(error.value)
 
 
-def test_a_sea_on_the_papers_hulls_is_refused_in_one_line():
-    result = subprocess.run([sys.executable, "-m", "formation_mj", "run", str(ROOT / "scenes" / "paper_triangle.toml"),
-                             "--set", "sea.sea_state=3", "--quiet"], capture_output=True, text=True)
-    assert result.returncode != 0
-    assert "sea: waves and wind act on crafts only" in result.stderr
-    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
-
-
 def test_sea_state_zero_is_calm():
     scene = load_scene(ROOT / "scenes" / "otter_wedge_sea4.toml", ("sea.sea_state=0",))
     assert scene.sea is None and scene.wind is not None and scene.wind.speed == 0.0

@@ -154,14 +154,24 @@ _WIND_KEYS = {"frontal_area": "frontal_area_m2", "lateral_area": "lateral_area_m
               "cd_longitudinal_head": "cd_longitudinal_head", "cd_longitudinal_stern": "cd_longitudinal_stern",
               "cross_force": "cross_force"}
 _COEFFICIENTS = ("cd_transverse", "cd_longitudinal_head", "cd_longitudinal_stern", "cross_force")
+_WAVE_DAMPING_KEYS = ("wave_damping_surge_kg_s", "wave_damping_sway_kg_s")
 
 
-def _exposure(top: TomlTable, length: float, beam: float) -> HullExposure | None:
-    """The ``[environment]`` table: draft and waterline for the waves, areas and Blendermann's
-    coefficients (a ``ship_type`` of his table, or each coefficient) for the wind."""
+def read_exposure(top: TomlTable, length: float | None = None, beam: float | None = None) -> HullExposure | None:
+    """The ``[environment]`` table (None where there is none): draft and waterline for the
+    waves, areas and Blendermann's coefficients (a ``ship_type`` of his table, or each
+    coefficient) for the wind, and optionally the linear damping the wave loads take
+    (``wave_damping_surge_kg_s`` and ``wave_damping_sway_kg_s``, both or neither). A craft
+    file passes its ``length`` and ``beam``; a paper hull's table (a scene's
+    ``[vessel_types.NAME.environment]``) gives its own ``length_m`` and ``beam_m``."""
     if "environment" not in top.data:
         return None
     table = top.table("environment")
+    if length is None or beam is None:
+        length, beam = table.get("length_m", "float"), table.get("beam_m", "float")
+        for key, value in (("length_m", length), ("beam_m", beam)):
+            if not (math.isfinite(value) and value > 0):
+                raise table.error(f"must be positive, got {value!r}", key)
     values: dict = {}
     ship_type = table.get("ship_type", "str", "")
     if ship_type:
@@ -175,11 +185,18 @@ def _exposure(top: TomlTable, length: float, beam: float) -> HullExposure | None
     draft = table.get("draft_m", "float")
     waterline_beam = table.get("waterline_beam_m", "float", beam)
     source = table.get("source", "str", "")
+    given = [k for k in _WAVE_DAMPING_KEYS if k in table.data]
+    if len(given) == 1:
+        missing = next(k for k in _WAVE_DAMPING_KEYS if k not in table.data)
+        raise table.error(f"give both wave damping keys or neither ({given[0]} is given)", missing)
+    wave_damping = tuple(table.get(k, "float") for k in _WAVE_DAMPING_KEYS) if given else None
     table.finish()
     try:
-        return HullExposure(draft, waterline_beam, HullWindModel(length=length, **values), source)
+        return HullExposure(draft, waterline_beam, HullWindModel(length=length, **values), source,
+                            wave_damping)  # type: ignore[arg-type]
     except ParameterError as exc:
-        keys = {"draft": "draft_m", "waterline_beam": "waterline_beam_m", **_WIND_KEYS}
+        keys = {"draft": "draft_m", "waterline_beam": "waterline_beam_m", "wave_damping": _WAVE_DAMPING_KEYS[0],
+                **_WIND_KEYS}
         raise table.error(exc.problem, keys.get(exc.field or "", exc.field)) from None
 
 
@@ -205,4 +222,4 @@ def _craft(top: TomlTable, folder: Path) -> Craft:
         terms.append(cross)
     damping_table.finish()
     return Craft(name, ManeuveringModel(inertia, tuple(terms)), _thrusters(top), length, beam, mjcf, source,
-                 _exposure(top, length, beam))
+                 read_exposure(top, length, beam))

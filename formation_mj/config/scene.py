@@ -27,7 +27,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from formation_mj.config.craft_file import load_craft
+from formation_mj.config.craft_file import load_craft, read_exposure
 from formation_mj.config.hull import check_craft_hull, check_hull
 from formation_mj.config.environment_tables import read_sea, read_wind
 from formation_mj.config.toml_table import TomlTable
@@ -42,6 +42,8 @@ from formation_mj.control.reference import ReferenceOptions
 from formation_mj.control.topology import Link, Topology, TopologyError
 from formation_mj.dynamics.craft import Craft
 from formation_mj.dynamics.current import Current
+from formation_mj.environment.exposure import HullExposure
+from formation_mj.environment.field import ExposedHull
 from formation_mj.environment.waves import Sea
 from formation_mj.environment.wind import Wind
 from formation_mj.dynamics.disturbances import DisturbanceSpec
@@ -115,6 +117,7 @@ class VesselType:
     surge_force_limit: float = math.inf  # |m11 tau1| limit, N (inf: none)
     yaw_moment_limit: float = math.inf  # |m33 tau2| limit, N m (inf: none)
     craft: Craft | None = None  # a real craft (Fossen's model, thrusters): simulated instead of ``model``
+    exposure: HullExposure | None = None  # a paper hull's [environment] (a craft's is its craft file's)
 
     @property
     def input_limits(self) -> np.ndarray:
@@ -174,8 +177,8 @@ class Scene:
     mujoco: MujocoSettings
     network: NetworkFaults = NetworkFaults()  # sensor noise and radio faults
     current: Current = Current()  # ocean current field
-    sea: Sea | None = None  # [sea]: the irregular sea (crafts only)
-    wind: Wind | None = None  # [wind]: mean wind and gusts (crafts only)
+    sea: Sea | None = None  # [sea]: the irregular sea
+    wind: Wind | None = None  # [wind]: mean wind and gusts
     overrides: tuple[str, ...] = ()  # the --set KEY=VALUE assignments applied on top of the file
     law: LawSpec = LawSpec("paper", PaperLaw)  # [controller] law and its parameters
     formation: Formation = Formation()  # [formation]: frame and scheduled shapes
@@ -474,8 +477,15 @@ def _vessel_types(top: TomlTable, folder: Path) -> dict[str, VesselType]:
         problem = check_hull(mjcf) if craft is None else check_craft_hull(mjcf)  # the naming contract (config/hull.py)
         if problem:
             raise t.error(problem, "mjcf")
+        if craft is not None and "environment" in t.data:
+            raise t.error("a craft's exposure to waves and wind is its craft file's [environment]", "environment")
+        exposure = read_exposure(t) if craft is None else None
+        try:
+            ExposedHull.of_paper_hull(name, model, exposure)  # its wave loads' damping is defined
+        except ParameterError as exc:
+            raise t.error(exc.problem.split(": ", 1)[-1], "environment") from None
         t.finish()
-        out[name] = VesselType(name=name, model=model, craft=craft, **fields)
+        out[name] = VesselType(name=name, model=model, craft=craft, exposure=exposure, **fields)
     if not out:
         raise types.error("at least one vessel type is required")
     return out
@@ -657,10 +667,11 @@ def parse_scene(data: dict, file: str, *, force: bool = False, laws: bool = True
     c.finish()
     sea = read_sea(top)
     wind = read_wind(top, sea)
-    if (sea is not None or wind is not None) and not all(v.type.craft is not None for v in vessels):
-        plain = next(v.type.name for v in vessels if v.type.craft is None)
-        raise top.error(f"waves and wind act on crafts only (their draft, added mass and areas above water): "
-                        f"vessel type {plain!r} is one of the paper's hulls", "sea" if sea is not None else "wind")
+    bare = [v.type.name for v in vessels if v.type.craft is None and v.type.exposure is None]
+    if (sea is not None or wind is not None) and bare:
+        raise top.error(f"vessel type {bare[0]!r} (one of the paper's hulls) has no [vessel_types.{bare[0]}.environment] "
+                        "table: waves and wind need its length, beam, draft and areas above water (docs/sea.md)",
+                        "sea" if sea is not None else "wind")
     top.finish()
     # Leader first, as Topology.vessels orders them.
     vessels = tuple(sorted(vessels, key=lambda v: topology.vessels.index(v.name)))

@@ -31,10 +31,13 @@ from formation_mj.control.reference import ReferenceOptions
 from formation_mj.control.topology import Topology
 from formation_mj.dynamics.craft import Craft
 from formation_mj.dynamics.current import Current
+from formation_mj.environment.exposure import HullExposure
+from formation_mj.environment.field import EnvironmentField, ExposedHull
 from formation_mj.environment.waves import Sea
 from formation_mj.environment.wind import Wind
 from formation_mj.dynamics.disturbances import DisturbanceField, DisturbanceSpec
 from formation_mj.dynamics.vessel import VesselModel
+from formation_mj.errors import ParameterError, PlantError
 
 __all__ = ["HullSpec", "PlantSpec", "ControlSpec", "OutputSpec", "RunSpec", "plant_spec", "control_spec", "run_spec"]
 
@@ -53,6 +56,7 @@ class HullSpec:
         limits: bounds on abs(surge force) (N) and abs(yaw moment) (N m); inf: none.
         craft: a real craft (its maneuvering model and thrusters), simulated instead of
             ``model`` (``plants.craft_loop``); None for the paper's hulls.
+        exposure: a paper hull's exposure to waves and wind (its type's ``[environment]``).
     """
 
     name: str
@@ -62,6 +66,13 @@ class HullSpec:
     force_per_input: tuple[float, float]
     limits: tuple[float, float]
     craft: Craft | None = None
+    exposure: HullExposure | None = None
+
+    def exposed(self) -> ExposedHull:
+        """What the sea and wind see of it."""
+        if self.craft is not None:
+            return ExposedHull.of_craft(self.craft)
+        return ExposedHull.of_paper_hull(self.type_name, self.model, self.exposure)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,7 +89,7 @@ class PlantSpec:
             latter's tolerances.
         disturbances, seed: the disturbance specs and the seed of their random terms.
         current: the ocean current.
-        sea, wind: the irregular sea and the wind (crafts only), or None.
+        sea, wind: the irregular sea and the wind, or None.
         collisions: hull-hull contacts in the MuJoCo plants.
         fluid_density: mujoco-fluid's water density, kg/m^3.
         calibration_speeds: mujoco-fluid's fit range (abs(vx) m/s, abs(vy) m/s, abs(omega) rad/s).
@@ -138,6 +149,16 @@ class PlantSpec:
 
     def disturbance_field(self) -> DisturbanceField:
         return DisturbanceField(self.names, self.disturbances, self.seed)
+
+    def environment_field(self) -> EnvironmentField | None:
+        """The sea and wind on these hulls (None in calm air and water). Raises PlantError
+        where a hull lacks what they need (``ExposedHull``)."""
+        if self.sea is None and self.wind is None:
+            return None
+        try:
+            return EnvironmentField(tuple(h.exposed() for h in self.hulls), self.sea, self.wind, self.seed)
+        except ParameterError as exc:
+            raise PlantError(f"{self.source}: {exc}") from None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -217,7 +238,7 @@ def plant_spec(scene: Scene) -> PlantSpec:
     sim, mj = scene.simulation, scene.mujoco
     hulls = tuple(
         HullSpec(v.name, v.type.name, Path(v.type.mjcf), v.plant_model, (v.model.inertia.m11, v.model.inertia.m33),
-                 (v.type.surge_force_limit, v.type.yaw_moment_limit), v.type.craft)
+                 (v.type.surge_force_limit, v.type.yaw_moment_limit), v.type.craft, v.type.exposure)
         for v in scene.vessels
     )
     return PlantSpec(

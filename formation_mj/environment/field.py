@@ -1,15 +1,17 @@
-"""The sea and wind of a scene acting on its crafts: one object the plants call at every RK stage.
+"""The sea and wind of a scene acting on its vessels: one object the plants call at every RK stage.
 
 ``EnvironmentField.loads(t, q, nu)`` is a pure function of the scene's seed, the time and
 the hulls' poses and body velocities (the components are drawn once, from the seed), so
 the model plant and MuJoCo's callback apply the same forces, and a run's record can be
 re-evaluated afterwards exactly (``record``). The loads are kept apart by kind: first-order
 waves, drift (mean and slowly varying), wind; the current acts through the maneuvering
-model's relative velocity, not here.
+model's relative velocity, not here. A craft takes the loads as forces in its maneuvering
+model; the paper's hulls as the disturbance accelerations ``delta = tau_env / (m11, m22, m33)``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -23,37 +25,90 @@ from formation_mj.errors import ParameterError
 
 if TYPE_CHECKING:
     from formation_mj.dynamics.craft import Craft
+    from formation_mj.dynamics.vessel import VesselModel
     from formation_mj.environment.exposure import HullExposure
 
-__all__ = ["EnvironmentField", "LOAD_KINDS", "hull_wave_model"]
+__all__ = ["EnvironmentField", "ExposedHull", "LOAD_KINDS", "hull_wave_model"]
 
 LOAD_KINDS = ("waves", "drift", "wind")
 
 
-def _exposure(craft: Craft) -> HullExposure:
-    if craft.exposure is None:
-        raise ParameterError(f"craft {craft.name!r} has no [environment] table (draft, areas above water)",
+@dataclasses.dataclass(frozen=True)
+class ExposedHull:
+    """One vessel as the sea and wind see it: its exposure (None: not given) and the total
+    masses and linear damping its wave loads take from its model (``HullWaveModel``).
+
+    Attributes:
+        name: what an error names (the craft, or the paper hull's vessel type).
+        length: waterline length, m.
+        surge_mass, sway_mass: m11 and m22 including added mass, kg.
+        surge_damping, sway_damping: linear damping, kg/s.
+    """
+
+    name: str
+    exposure: HullExposure | None
+    length: float
+    surge_mass: float
+    sway_mass: float
+    surge_damping: float
+    sway_damping: float
+
+    @classmethod
+    def of_craft(cls, craft: Craft) -> ExposedHull:
+        """A craft: its own length, masses and linear damping (``wave_damping`` overrides the latter)."""
+        damping = craft.model.linear_damping_matrix()
+        own = (max(float(damping[0, 0]), 0.0), max(float(damping[1, 1]), 0.0))
+        wave = craft.exposure.wave_damping if craft.exposure is not None else None
+        m = craft.model.inertia
+        return cls(f"craft {craft.name!r}", craft.exposure, craft.length, m.m11, m.m22, *(wave or own))
+
+    @classmethod
+    def of_paper_hull(cls, type_name: str, model: VesselModel, exposure: HullExposure | None) -> ExposedHull:
+        """One of the paper's hulls: ``model``'s m11 and m22, its d11 and d22 where its damping is
+        linear, else the exposure's ``wave_damping`` (a power law has no linear part to take)."""
+        from formation_mj.dynamics.vessel import LinearDamping
+
+        name = f"vessel type {type_name!r}"
+        m = model.inertia
+        if exposure is None:
+            return cls(name, None, math.nan, m.m11, m.m22, 0.0, 0.0)
+        damping = exposure.wave_damping
+        if damping is None:
+            if not isinstance(model.damping, LinearDamping):
+                raise ParameterError(f"{name}: its damping is a power law, so its wave loads need "
+                                     "wave_damping_surge_kg_s and wave_damping_sway_kg_s", field="environment")
+            damping = (model.damping.d11, model.damping.d22)
+        return cls(name, exposure, exposure.wind.length, m.m11, m.m22, *damping)
+
+
+def _exposed(hull: Craft | ExposedHull) -> ExposedHull:
+    return hull if isinstance(hull, ExposedHull) else ExposedHull.of_craft(hull)
+
+
+def _exposure(hull: ExposedHull) -> HullExposure:
+    if hull.exposure is None:
+        raise ParameterError(f"{hull.name} has no [environment] table (draft, areas above water)",
                              field="environment")
-    return craft.exposure
+    return hull.exposure
 
 
-def hull_wave_model(craft: Craft, density: float = 1025.0) -> HullWaveModel:
-    """A craft's ``HullWaveModel``: its waterline, its total surge and sway mass, its linear damping."""
-    exposure = _exposure(craft)
-    damping = craft.model.linear_damping_matrix()
-    m = craft.model.inertia
-    return HullWaveModel(craft.length, exposure.waterline_beam, exposure.draft, m.m11, m.m22,
-                         max(float(damping[0, 0]), 0.0), max(float(damping[1, 1]), 0.0), density)
+def hull_wave_model(hull: Craft | ExposedHull, density: float = 1025.0) -> HullWaveModel:
+    """A hull's ``HullWaveModel``: its waterline, its total surge and sway mass, its linear damping."""
+    hull = _exposed(hull)
+    exposure = _exposure(hull)
+    return HullWaveModel(hull.length, exposure.waterline_beam, exposure.draft, hull.surge_mass, hull.sway_mass,
+                         hull.surge_damping, hull.sway_damping, density)
 
 
 class EnvironmentField:
-    """The sea and wind on a fleet of crafts (one craft per vessel, in the fleet's order)."""
+    """The sea and wind on a fleet (one craft or ``ExposedHull`` per vessel, in the fleet's order)."""
 
-    def __init__(self, crafts: tuple[Craft, ...], sea: Sea | None, wind: Wind | None, seed: int):
+    def __init__(self, hulls: tuple[Craft | ExposedHull, ...], sea: Sea | None, wind: Wind | None, seed: int):
         self.sea, self.wind, self.seed = sea, wind, seed
-        exposures = tuple(_exposure(c) for c in crafts) if sea is not None or wind is not None else ()
+        exposed = tuple(_exposed(h) for h in hulls)
+        exposures = tuple(_exposure(h) for h in exposed) if sea is not None or wind is not None else ()
         self.components = sea.draw(seed) if sea is not None else None
-        self.waves = WaveLoads(self.components, tuple(hull_wave_model(c) for c in crafts)) if self.components else None
+        self.waves = WaveLoads(self.components, tuple(hull_wave_model(h) for h in exposed)) if self.components else None
         self.gusts = WindGusts.draw(wind, seed) if wind is not None else None
         self.wind_hulls = tuple(e.wind for e in exposures)
 

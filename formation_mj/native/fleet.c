@@ -342,7 +342,11 @@ static void model_acceleration(const fm_forces* f, const mjData* d, int i, const
 static void add_forces(const fm_forces* f, const mjData* d, double* qfrc) {
   double delta[3 * f->n], ext_all[f->nwave || f->air ? 3 * f->n : 1];
   disturbance(f, d->time, delta);
-  if (f->nwave || f->air) environment_forces(f, d, ext_all);
+  if (f->nwave || f->air) {
+    environment_forces(f, d, ext_all);
+    if (!f->craft)  // the paper's hulls: (1b)'s delta = tau_env / (m11, m22, m33); the fluid plant's bodies: a force
+      for (int j = 0; j < 3 * f->n; j++) delta[j] += ext_all[j] / (f->fluid ? f->mass[j] : f->plant.m[j]);
+  }
   for (int i = 0; i < f->n; i++) {
     const int* qa = f->qadr + 3 * i;
     const int* da = f->dadr + 3 * i;
@@ -356,7 +360,7 @@ static void add_forces(const fm_forces* f, const mjData* d, double* qfrc) {
       acc[2] = dl[2];
     } else {
       double v[3] = {c * qd0 + s * qd1, -s * qd0 + c * qd1, w}, vdot[3], ext[3] = {0.0, 0.0, 0.0};
-      if (f->nwave || f->air) ext[0] = ext_all[3 * i], ext[1] = ext_all[3 * i + 1], ext[2] = ext_all[3 * i + 2];
+      if (f->craft && (f->nwave || f->air)) ext[0] = ext_all[3 * i], ext[1] = ext_all[3 * i + 1], ext[2] = ext_all[3 * i + 2];
       if (!f->current) {
         model_acceleration(f, d, i, v, ext, vdot);
         for (int k = 0; k < 3; k++) vdot[k] += dl[k];

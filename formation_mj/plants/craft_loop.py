@@ -15,8 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from formation_mj.config.specs import PlantSpec
-from formation_mj.environment.field import EnvironmentField
-from formation_mj.errors import ParameterError, PlantError
+from formation_mj.errors import PlantError
 from formation_mj.plants.craft import CRAFT_PLANTS, CraftFleet, CraftModelPlant, CraftMujocoPlant
 
 __all__ = ["CraftLoopPlant", "has_crafts"]
@@ -48,11 +47,7 @@ class CraftLoopPlant:
         self.spec = spec
         field = spec.disturbance_field()
         crafts = tuple(h.craft for h in spec.hulls)
-        try:
-            self.environment = (None if spec.sea is None and spec.wind is None
-                                else EnvironmentField(crafts, spec.sea, spec.wind, spec.seed))  # type: ignore[arg-type]
-        except ParameterError as exc:
-            raise PlantError(f"{spec.source}: {exc}") from None
+        self.environment = spec.environment_field()
         self.fleet = CraftFleet(spec.names, crafts, np.asarray(spec.initial_poses, dtype=float),  # type: ignore[arg-type]
                                 np.asarray(spec.initial_velocities, dtype=float), spec.physics_step, spec.current,
                                 None if field.empty else field, self.environment)

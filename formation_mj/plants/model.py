@@ -17,7 +17,21 @@ from formation_mj.errors import PlantError
 from formation_mj.plants.base import PlantDiverged, whole_steps
 from formation_mj.config.specs import PlantSpec
 
-__all__ = ["ModelPlant", "fleet_rhs"]
+__all__ = ["ModelPlant", "environment_delta", "fleet_rhs"]
+
+
+def environment_delta(environment, masses: np.ndarray, t: float, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    """The sea's and wind's loads on the paper's hulls as the disturbance accelerations they
+    are in (1b): ``tau_env / (m11, m22, m33)``, body frame, (N, 3) (m/s^2, m/s^2, rad/s^2).
+
+    Args:
+        environment: the plant's ``EnvironmentField``.
+        masses: (N, 3) the simulated models' m11, m22, m33.
+        q, qdot: poses and world-frame velocities, (N, 3).
+    """
+    c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+    nu = np.stack([c * qdot[:, 0] + s * qdot[:, 1], -s * qdot[:, 0] + c * qdot[:, 1], qdot[:, 2]], axis=1)
+    return environment.total(t, q, nu) / masses
 
 
 def fleet_rhs(coeffs, q, qdot, tau, delta, current=None):
@@ -66,6 +80,7 @@ class ModelPlant:
         self.spec = spec
         self.coeffs = coefficients(list(spec.models))
         self.disturbances = spec.disturbance_field()
+        self.environment = spec.environment_field()  # the sea and wind, or None
         self.integrator = spec.integrator
         self.step = spec.physics_step  # RK4 step, s
         self.rtol, self.atol = spec.rtol, spec.atol
@@ -99,6 +114,8 @@ class ModelPlant:
     def _f(self, t: float, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
         q, qdot = x[: self.n], x[self.n :]
         delta = self.disturbances(t)
+        if self.environment is not None:
+            delta = delta + environment_delta(self.environment, self.coeffs[0], t, q, qdot)
         flow = None if self.current.zero else self.current(q[:, :2], qdot[:, :2], t)
         return np.concatenate([qdot, fleet_rhs(self.coeffs, q, qdot, tau, delta, flow)])
 

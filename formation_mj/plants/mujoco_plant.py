@@ -38,7 +38,7 @@ from formation_mj.plants.base import PlantDiverged, whole_steps
 from formation_mj.plants.callback import native_can_chain, native_forces, passive_forces
 from formation_mj.plants.fluid import calibrate
 from formation_mj.plants.mjcf import CompiledScene, compile_plant
-from formation_mj.plants.model import fleet_rhs
+from formation_mj.plants.model import environment_delta, fleet_rhs
 from formation_mj.config.specs import PlantSpec
 
 __all__ = ["MujocoPlant", "resolve_engine"]
@@ -89,6 +89,7 @@ class MujocoPlant:
         self.step = spec.physics_step
         self.coeffs = coefficients(list(spec.models))
         self.field = spec.disturbance_field()
+        self.environment = spec.environment_field()  # the sea and wind, or None
         self._qpos = self.compiled.qpos_index
         self._dof = self.compiled.dof_index
         self._yaw = self.compiled.yaw_actuator
@@ -125,7 +126,8 @@ class MujocoPlant:
             from formation_mj.native.structs import pack_forces
 
             self._forces = pack_forces(self._qpos, self._dof, self._mass, self.spec.models, self.field,
-                                       self.current, self.fluid, self._thrust_dir, self._thrust)
+                                       self.current, self.fluid, self._thrust_dir, self._thrust,
+                                       environment=self.environment)
             self._stack.enter_context(native_forces(self.data, self._forces))
             from formation_mj import native
 
@@ -169,6 +171,9 @@ class MujocoPlant:
     def _passive(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         q, qdot = data.qpos[self._qpos], data.qvel[self._dof]
         delta = self.field(data.time)
+        if self.environment is not None:  # as a force on the fluid plant's bodies, else through (1b)'s m11, m22, m33
+            delta = delta + environment_delta(self.environment, self._mass if self.fluid else self.coeffs[0],
+                                              data.time, q, qdot)
         if self.fluid:  # disturbances only, rotated from body to world
             c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
             accel = np.stack([c * delta[:, 0] - s * delta[:, 1], s * delta[:, 0] + c * delta[:, 1], delta[:, 2]], axis=1)
