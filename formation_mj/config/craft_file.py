@@ -193,7 +193,7 @@ def read_exposure(top: TomlTable, length: float | None = None, beam: float | Non
     table.finish()
     try:
         return HullExposure(draft, waterline_beam, HullWindModel(length=length, **values), source,
-                            wave_damping)  # type: ignore[arg-type]
+                            wave_damping)
     except ParameterError as exc:
         keys = {"draft": "draft_m", "waterline_beam": "waterline_beam_m", "wave_damping": _WAVE_DAMPING_KEYS[0],
                 **_WIND_KEYS}
