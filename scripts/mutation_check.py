@@ -29,7 +29,7 @@ TESTS = ("tests/test_native.py", "tests/test_native_header.py", "tests/test_nati
          "tests/test_formations.py", "tests/test_craft_plants.py::test_the_native_engine_computes_the_same_craft_forces",
          "tests/test_sea_plants.py::test_fleet_c_applies_each_load_as_python_does",
          "tests/test_sea_plants.py::test_threads_split_a_large_fleets_sea_without_changing_a_bit",
-         "tests/test_rl_vector.py")
+         "tests/test_rl_vector.py", "tests/test_sea_paper_hulls.py")
 C = "formation_mj/native/fleet.c"
 MIRROR = "formation_mj/native/loop.py"  # the C loop's struct packed from the specs
 
@@ -60,13 +60,21 @@ MUTANTS = (
     Mutant("rl-thread-ranges-overlap", C, "(int)((long)count * (k + 1) / threads)",
            "(int)((long)count * (k + 1) / threads + (k + 1 < threads))"),
     # the sea and wind (issue 23) in fleet.c
-    Mutant("sea-yaw-sinc-slope-sign", C, "*slope = (cs - *value) * inverse;", "*slope = (*value - cs) * inverse;"),
-    Mutant("sea-wave-damping-dropped", C, "Y += sway_unit * i0 * (dyl * ct - my * w[1] * st);",
-           "Y += sway_unit * i0 * (0.0 * ct - my * w[1] * st);"),
-    Mutant("sea-drift-astern-added", C, "            (astern[1][0] * astern[1][0] + astern[1][1] * astern[1][1]);",
-           "            -(astern[1][0] * astern[1][0] + astern[1][1] * astern[1][1]);"),
-    Mutant("wind-gust-delay-sign", C, "speed += g[0] * cos((t - delay) * g[1] + g[2]);",
-           "speed += g[0] * cos((t + delay) * g[1] + g[2]);"),
+    Mutant("sea-yaw-sinc-slope-sign", C, "sd_large = (c_half[j] - sv) * inverse;", "sd_large = (sv - c_half[j]) * inverse;"),
+    Mutant("sea-wave-damping-dropped", C, "term[SWAY][j] = sway_unit * i0 * (dyl * ct[j] - my * w * st[j]);",
+           "term[SWAY][j] = sway_unit * i0 * (0.0 * ct[j] - my * w * st[j]);"),
+    Mutant("sea-drift-astern-added", C, "            (T[ASTERN_Y_RE] * T[ASTERN_Y_RE] + T[ASTERN_Y_IM] * T[ASTERN_Y_IM]);",
+           "            -(T[ASTERN_Y_RE] * T[ASTERN_Y_RE] + T[ASTERN_Y_IM] * T[ASTERN_Y_IM]);"),
+    Mutant("wind-gust-delay-sign", C, "angle[j] = (t - delay) * omega[first + j] + phase[first + j];",
+           "angle[j] = (t + delay) * omega[first + j] + phase[first + j];"),
+    Mutant("sea-sincos-quadrant", C, "c[k] = ((quadrant + 1) & 2) ? -b : b;", "c[k] = (quadrant & 2) ? -b : b;"),
+    Mutant("sea-sincos-reduction-part-dropped", C, "double r = ((x[k] - q * p1) - q * p2) - q * p3, z = r * r;",
+           "double r = (x[k] - q * p1) - q * p3, z = r * r;"),
+    Mutant("sea-sum-lane-skipped", C, "  for (int l = 0; j < n; j++, l++) lane[l] += a[j];", "  (void)0;"),
+    Mutant("sea-chunk-offset", C, "const double *amplitude = f->wave + first, *omega = amplitude + nw;",
+           "const double *amplitude = f->wave, *omega = amplitude + nw;"),
+    Mutant("sea-paper-hull-sway-mass", C, "delta[j] += ext_all[j] / (f->fluid ? f->mass[j] : f->plant.m[j]);",
+           "delta[j] += ext_all[j] / f->mass[j];"),
     Mutant("wind-moment-bracket-gamma", C, "(a[3] / a[2] - 0.18 * (fabs(gamma) - 0.5 * M_PI))",
            "(a[3] / a[2] - 0.18 * (gamma - 0.5 * M_PI))"),
     Mutant("sea-thread-slice-overlap", C, "environment_range(f, d, 0, (int)((long)f->n / threads), ext);",

@@ -83,7 +83,7 @@ def delta_table() -> str:
         mass = np.array([[m.inertia.m11, m.inertia.m22, m.inertia.m33] for m in scene.models])[rows]
         delta = np.abs(force / mass).max(axis=(0, 1))
         bound = float(traj.formation_error[late].max())
-        ratio = f"{bound / delta[1]:.3g}" if delta[1] > 0 else "-"
+        ratio = f"{bound / delta[1]:.3g}" if delta[1] > 1e-9 else "-"  # calm: a sway load of round-off
         lines.append(f"| {p['sea_state']} | {p['from_deg']} | {delta[0]:.3g} | {delta[1]:.3g} | "
                      f"{delta[2]:.3g} | {bound:.3g} | {ratio} |")
         print(lines[-1], file=sys.stderr, flush=True)

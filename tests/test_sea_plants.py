@@ -192,8 +192,9 @@ def test_a_run_folder_of_a_sea_has_its_figure_and_its_loads(sea_run, tmp_path):
 
 
 def test_threads_split_a_large_fleets_sea_without_changing_a_bit(monkeypatch):
-    """100 crafts x 260 wave components: fleet.c spreads the loads over threads; one thread,
-    two and three give the same generalized forces bit for bit, and Python's to round-off."""
+    """100 crafts x 259 wave components (four chunks of 64 and 3 more: no multiple of the
+    vector width): fleet.c spreads the loads over threads; one thread, two and three give the
+    same generalized forces bit for bit, and Python's to round-off."""
     otter = load_craft("otter")
     n = 100
     crafts = (otter,) * n
@@ -201,7 +202,7 @@ def test_threads_split_a_large_fleets_sea_without_changing_a_bit(monkeypatch):
     poses = np.c_[rng.uniform(-50, 50, (n, 2)), rng.uniform(-3, 3, n)]
     velocities = rng.normal(0, 0.5, (n, 3))
     spectrum = WaveSpectrum("jonswap", hs=1.875, tp=6.85)
-    env = EnvironmentField(crafts, Sea(spectrum, spreading=10.0, components=260), Wind(8.5, 0.3), 1)
+    env = EnvironmentField(crafts, Sea(spectrum, spreading=10.0, components=259), Wind(8.5, 0.3), 1)
     fleet = CraftFleet(tuple(f"o{i}" for i in range(n)), crafts, poses, velocities, 0.02, environment=env)
     forces = {}
     for engine, threads in (("native", "1"), ("native", "2"), ("native", "3"), ("python", "1")):
