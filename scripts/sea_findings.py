@@ -2,9 +2,10 @@
 
     python scripts/sea_findings.py RUN_FOLDER [--delta]
 
-RUN_FOLDER is the output of ``formation-mj campaign scenes/campaigns/sea_states.toml``.
-Prints one row per sea state, encounter and law: runs whose every follower stayed within the
-scene's threshold (1.5 m) over the run's second half, and over runs the median of the worst
+RUN_FOLDER is the output of ``formation-mj campaign scenes/campaigns/sea_states.toml`` (or
+of ``sea_states_cybership2.toml``). Prints one row per sea state, encounter and law: runs
+whose every follower stayed within the scene's settle threshold (1.5 m for the Otters, 0.3 m
+for CyberShip II) over the run's second half, and over runs the median of the worst
 follower's largest, RMS and 95th-percentile formation error over that half, its busiest
 thruster's saturated time and activity (mean rate of change of its shaft command). (In waves
 the error never settles for good, so "settled" as the calm-water tables count it would only
@@ -41,7 +42,9 @@ def campaign_table(folder: Path) -> str:
     for r in records:
         p = r["parameters"]
         groups.setdefault((p["sea_state"], p["from_deg"], p["law"]), []).append(r)
-    lines = ["| sea state | encounter | law | held within 1.5 m | largest error m | RMS error m | "
+    thresholds = {r["summary"]["settle_threshold_m"] for r in records if r["status"] == "ok"}
+    held_within = f"{thresholds.pop():g} m" if len(thresholds) == 1 else "the threshold"
+    lines = [f"| sea state | encounter | law | held within {held_within} | largest error m | RMS error m | "
              "95th percentile m | saturated s | activity rad/s² |", "|---|---|---|---|---|---|---|---|---|"]
 
     def median(values):
