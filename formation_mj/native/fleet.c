@@ -1,9 +1,10 @@
 // Compiled closed loop of formation-mj: the passive-force callback of the MuJoCo plants
 // and the whole network's controller, stepping MuJoCo without returning to Python.
 //
-// Every function here is a line-by-line port of the Python reference implementation
-// named in its comment (formation_mj/...); tests/test_native.py checks the two agree to
-// round-off on every feature. Units are those of the Python functions.
+// Every function here is a port of the Python reference implementation named in its
+// comment (formation_mj/...), line by line except the sea's and gusts' loads, which compute
+// the same sums in chunks the compiler vectorises; tests/test_native.py and the sea tests check
+// the two agree to round-off on every feature. Units are those of the Python functions.
 //
 // Built at first use against the installed MuJoCo's headers (formation_mj/native/__init__.py).
 
@@ -101,10 +102,10 @@ static void current_at(const fm_forces* f, const double p[2], const double pdot[
 // vectorises the loop (with AVX2 where the CPU has it: GCC's target_clones picks at load time;
 // -ffp-contract=off keeps both clones' results bit-identical). Cody and Waite's reduction by
 // pi/2 in three 33-bit parts (each q * part is exact for |q| < 2^20) and the minimax kernels of
-// fdlibm's k_sin.c and k_cos.c (Sun Microsystems, 1993) on [-pi/4, pi/4]: within 4e-16 of
-// libm's sincos (tests/test_native.py). Angles beyond FAST_TRIG_LIMIT go to libm.
+// fdlibm's k_sin.c and k_cos.c (Sun Microsystems, 1993) on [-pi/4, pi/4]: within 4.5e-16 of
+// libm's sincos (tests/test_native_properties.py). Angles beyond FAST_TRIG_LIMIT (or NaN) go to libm.
 #define FAST_TRIG_LIMIT 1.0e6
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__GLIBC__)  // ifunc: glibc
 #define FM_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define FM_VECTOR_CLONES
