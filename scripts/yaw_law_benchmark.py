@@ -1,6 +1,7 @@
 """The benchmark that picks the default yaw law (docs/yaw-law.md).
 
     python scripts/yaw_law_benchmark.py [--quick] [--starts N] [--seed S] [--workers W] [--json FILE]
+    python scripts/yaw_law_benchmark.py --beyond [--starts 40] [--seed 99] [--workers W]
 
 For every law (``controller.YAW_LAWS``, and the first version's default: the bounded law
 on the old regularised reference, sigma = 0.02 m/s):
@@ -19,6 +20,11 @@ on the old regularised reference, sigma = 0.02 m/s):
    the Python engine and the model plant (well-posedness).
 
 --quick: 16 random starts, no fleets (about a minute on two cores).
+
+--beyond: instead, the backstepping and literal laws on random starts of the shipped scene and
+of scenes that leave it (``_variations()``: a slower and a faster leader, a tighter U-turn, every
+inertia and damping coefficient tripled, a hull with more surge than sway inertia), 40
+starts each from seed 99 by default, no limits.
 """
 
 from __future__ import annotations
@@ -47,6 +53,32 @@ LAWS = {
     "bounded, v1 reference": {"controller.yaw_law": "bounded", "reference.low_speed": "regularized",
                               "reference.speed_scale_m_s": 0.02},
 }
+_SEGMENTS = range(3)  # the paper scene's leader: north, the U-turn, south
+_COEFFICIENTS = ("m11", "m22", "m33", "d11", "d22", "d33")
+
+
+def _paper_types() -> dict:
+    import tomllib
+
+    return tomllib.loads(SCENE.read_text())["vessel_types"]
+
+
+def _variations() -> dict[str, dict]:
+    """Scene overrides beyond the shipped scene, by the table's row name."""
+    types = _paper_types()
+    return {
+        "the shipped scene": {},
+        "leader at 0.1 m/s": {f"leader.segments[{k}].surge_speed_m_s": 0.1 for k in _SEGMENTS},
+        "leader at 1.0 m/s": {f"leader.segments[{k}].surge_speed_m_s": 1.0 for k in _SEGMENTS},
+        "U-turn at 0.3 rad/s (radius 1 m)": {"leader.segments[1].yaw_rate_deg_s": -math.degrees(0.3),
+                                             "leader.segments[1].duration_s": math.pi / 0.3},
+        "every inertia and damping coefficient x3": {f"vessel_types.{hull}.{key}": 3.0 * types[hull][key]
+                                                     for hull in types for key in _COEFFICIENTS},
+        "η > 1 (the linear hull's m11 and m22 swapped)": {"vessel_types.linear.m11": types["linear"]["m22"],
+                                                          "vessel_types.linear.m22": types["linear"]["m11"]},
+    }
+
+
 LIMITS = {f"vessel_types.{hull}.{key}": value for hull in ("linear", "nonlinear")
           for key, value in (("surge_force_limit_n", 30.0), ("yaw_moment_limit_nm", 5.0))}
 
@@ -63,20 +95,22 @@ def _ultimate(summary: dict) -> float:
     return math.nan if summary["diverged"] or None in values else max(values)
 
 
-def random_start(job: tuple[str, bool, int, int | None]) -> dict:
-    """One random start: settle time (None: not settled by 120 s), divergence, peaks."""
+def random_start(job: tuple) -> dict:
+    """One random start: settle time (None: not settled by 120 s), divergence, peaks; a job
+    (law, limited, index, seed[, variation]) names a row of ``_variations()`` last."""
     from formation_mj import simulation
     from formation_mj.campaigns.campaign import load_campaign
     from formation_mj.outputs import metrics
 
-    law, limited, index, seed = job
+    law, limited, index, seed, *variation = job
     campaign = load_campaign(CAMPAIGN)
-    fixed = {**campaign.fixed, **LAWS[law], "simulation.duration_s": HORIZONS[-1], **(LIMITS if limited else {})}
+    fixed = {**campaign.fixed, **LAWS[law], "simulation.duration_s": HORIZONS[-1], **(LIMITS if limited else {}),
+             **(_variations()[variation[0]] if variation else {})}
     campaign = dataclasses.replace(campaign, fixed=fixed, seed=campaign.seed if seed is None else seed)
     summary = metrics.summarize(simulation.run(campaign.scene(campaign.run(index)), campaign.plant))
     settle = None if summary["diverged"] else summary["formation_settle_time_s"]
     return {"law": law, "limited": limited, "index": index, "settle": settle, "diverged": summary["diverged"],
-            "ultimate": _ultimate(summary), **_peaks(summary)}
+            "ultimate": _ultimate(summary), "variation": variation[0] if variation else None, **_peaks(summary)}
 
 
 def fleet(job: tuple[str, str]) -> dict:
@@ -186,6 +220,38 @@ def paper_table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def beyond_table(rows: list[dict]) -> str:
+    """Per variation and law: settled within 60 s (diverged), median settle time, median peak abs(tau2)."""
+    out = ["| variation | backstepping | literal |", "|---|---|---|"]
+    for name in _variations():
+        cells = []
+        for law in ("backstepping", "literal"):
+            group = [r for r in rows if r["variation"] == name and r["law"] == law]
+            settles = [r["settle"] for r in group]
+            n = sum(1 for v in settles if v is not None and v <= 60)
+            diverged = sum(r["diverged"] for r in group)
+            median, _ = _time(settles, HORIZONS[-1])
+            tau2 = np.array([r["peak_abs_tau2"] for r in group], dtype=float)
+            tau2 = tau2[np.isfinite(tau2)]
+            cells.append(f"{n}/{len(group)}{f' ({diverged} diverged)' if diverged else ''}, {median} s, "
+                         f"{np.median(tau2):.3g} rad/s²" if tau2.size else f"{n}/{len(group)}")
+        out.append(f"| {name} | {cells[0]} | {cells[1]} |")
+    return "\n".join(out)
+
+
+def beyond(starts: int, seed: int, workers: int) -> int:
+    began = time.perf_counter()
+    jobs = [(law, False, i, seed, name) for name in _variations() for law in ("backstepping", "literal")
+            for i in range(starts)]
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        rows = list(pool.map(random_start, jobs, chunksize=4))
+    print(f"Beyond the shipped scene ({starts} random starts each, seed {seed}, 120 s, mujoco plant; "
+          "settled within 60 s / median settle time / median peak abs(tau2)):\n")
+    print(beyond_table(rows))
+    print(f"\n({time.perf_counter() - began:.0f} s on {workers} workers)")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="16 random starts, no fleets")
@@ -193,7 +259,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=None, help="seed of the random starts (default: the campaign's)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--json", type=Path, default=None, help="also write every run's numbers here")
+    parser.add_argument("--beyond", action="store_true", help="only the variations beyond the shipped scene")
     args = parser.parse_args(argv)
+    if args.beyond:
+        starts = 40 if args.starts is None else args.starts
+        if not 1 <= starts <= 200 or args.workers < 1:
+            parser.error("--starts must be between 1 and 200 and --workers >= 1")
+        return beyond(starts, 99 if args.seed is None else args.seed, args.workers)
     starts = args.starts if args.starts is not None else (16 if args.quick else 200)
     if not 1 <= starts <= 200:
         parser.error(f"--starts must be between 1 and 200 (the campaign's samples), got {starts}")
