@@ -174,3 +174,31 @@ def test_a_craft_types_environment_belongs_to_its_craft_file(tmp_path):
     with pytest.raises(SceneError, match=r"vessel_types\.otter\.environment: a craft's exposure to waves and wind "
                                          r"is its craft file's"):
         load_scene(path)
+
+
+def test_a_craft_files_wave_damping_overrides_its_own(tmp_path):
+    """A craft file's wave_damping_*_kg_s replace the linear damping its wave loads take
+    (its maneuvering model keeps its own), and the first-order surge load changes with them."""
+    import math
+
+    from formation_mj.config.craft_file import load_craft
+    from formation_mj.environment.field import EnvironmentField, ExposedHull
+    from formation_mj.environment.spectra import WaveSpectrum
+    from formation_mj.environment.waves import Sea
+
+    text = (ROOT / "models" / "otter.toml").read_text().replace('mjcf = "otter.xml"',
+                                                                 f'mjcf = "{ROOT / "models" / "otter.xml"}"')
+    text = text.replace("[environment]\n", "[environment]\nwave_damping_surge_kg_s = 500.0\nwave_damping_sway_kg_s = 900.0\n", 1)
+    path = tmp_path / "otter_damped.toml"
+    path.write_text(text)
+    own, damped = load_craft("otter"), load_craft(path)
+    assert ExposedHull.of_craft(damped).surge_damping == 500.0 and ExposedHull.of_craft(damped).sway_damping == 900.0
+    assert ExposedHull.of_craft(own).surge_damping == float(own.model.linear_damping_matrix()[0, 0]) > 0  # its own
+    sea = Sea(WaveSpectrum("jonswap", hs=1.0, tp=5.0), from_direction=math.radians(30.0), components=40)
+    q, nu = np.array([[1.0, 2.0, 0.4]]), np.zeros((1, 3))
+    loads = [EnvironmentField((c,), sea, None, 5).loads(3.0, q, nu)["waves"] for c in (own, damped)]
+    assert not np.allclose(loads[0], loads[1])
+    text = text.replace("wave_damping_sway_kg_s = 900.0\n", "")
+    path.write_text(text)
+    with pytest.raises(SceneError, match=r"environment\.wave_damping_sway_kg_s: give both wave damping keys or neither"):
+        load_craft(path)
