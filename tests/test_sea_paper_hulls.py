@@ -4,6 +4,7 @@ Python callback, fleet.c and the compiled loop, and one-line errors for what is 
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -66,7 +67,7 @@ def test_the_loads_enter_as_delta_over_the_models_masses():
     scene = _scene()
     sea = ModelPlant(plant_spec(scene))
     spec = plant_spec(scene)
-    calm = ModelPlant(type(spec)(**{**spec.__dict__, "sea": None, "wind": None}))
+    calm = ModelPlant(dataclasses.replace(spec, sea=None, wind=None))
     rng = np.random.default_rng(4)
     n = len(scene.vessels)
     x = np.concatenate([rng.normal(0, 2, (n, 3)), rng.normal(0, 0.3, (n, 3))])
@@ -105,7 +106,7 @@ def test_fleet_c_applies_the_sea_as_python_does(fluid):
             forces.append(plant.data.qfrc_passive.copy())
     assert np.allclose(forces[0], forces[1], rtol=1e-12, atol=1e-13)
     plant = MujocoPlant(spec, fluid=fluid, engine="python")
-    calm_spec = type(spec)(**{**spec.__dict__, "sea": None, "wind": None})
+    calm_spec = dataclasses.replace(spec, sea=None, wind=None)
     calm = MujocoPlant(calm_spec, fluid=fluid, engine="python")
     for p in (plant, calm):
         with p:
@@ -193,7 +194,9 @@ def test_a_craft_files_wave_damping_overrides_its_own(tmp_path):
     path.write_text(text)
     own, damped = load_craft("otter"), load_craft(path)
     assert ExposedHull.of_craft(damped).surge_damping == 500.0 and ExposedHull.of_craft(damped).sway_damping == 900.0
-    assert ExposedHull.of_craft(own).surge_damping == float(own.model.linear_damping_matrix()[0, 0]) > 0  # its own
+    # without the keys, its own: -X_u and -Y_v of models/otter.toml
+    assert (ExposedHull.of_craft(own).surge_damping, ExposedHull.of_craft(own).sway_damping) == pytest.approx(
+        (77.554432, 162.5))
     sea = Sea(WaveSpectrum("jonswap", hs=1.0, tp=5.0), from_direction=math.radians(30.0), components=40)
     q, nu = np.array([[1.0, 2.0, 0.4]]), np.zeros((1, 3))
     loads = [EnvironmentField((c,), sea, None, 5).loads(3.0, q, nu)["waves"] for c in (own, damped)]
@@ -202,3 +205,16 @@ def test_a_craft_files_wave_damping_overrides_its_own(tmp_path):
     path.write_text(text)
     with pytest.raises(SceneError, match=r"environment\.wave_damping_sway_kg_s: give both wave damping keys or neither"):
         load_craft(path)
+
+
+def test_a_spec_built_in_python_names_the_hull_that_lacks_wave_damping():
+    """A PlantSpec made without a scene file (whose parser would refuse it first): the plant
+    names the vessel whose power-law damping has no wave damping."""
+
+    from formation_mj.errors import PlantError
+
+    spec = plant_spec(_scene())
+    hulls = tuple(dataclasses.replace(h, exposure=dataclasses.replace(h.exposure, wave_damping=None))
+                  for h in spec.hulls)
+    with pytest.raises(PlantError, match=r"vessel vessel2: its damping is a power law, so its wave loads need"):
+        ModelPlant(dataclasses.replace(spec, hulls=hulls))

@@ -483,7 +483,7 @@ def _vessel_types(top: TomlTable, folder: Path) -> dict[str, VesselType]:
         try:
             ExposedHull.of_paper_hull(name, model, exposure)  # its wave loads' damping is defined
         except ParameterError as exc:
-            raise t.error(exc.problem.split(": ", 1)[-1], "environment") from None
+            raise t.error(exc.problem, "environment") from None
         t.finish()
         out[name] = VesselType(name=name, model=model, craft=craft, exposure=exposure, **fields)
     if not out:

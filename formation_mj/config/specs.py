@@ -155,8 +155,14 @@ class PlantSpec:
         where a hull lacks what they need (``ExposedHull``)."""
         if self.sea is None and self.wind is None:
             return None
+        exposed = []
+        for h in self.hulls:
+            try:
+                exposed.append(h.exposed())
+            except ParameterError as exc:
+                raise PlantError(f"{self.source}: vessel {h.name}: {exc}") from None
         try:
-            return EnvironmentField(tuple(h.exposed() for h in self.hulls), self.sea, self.wind, self.seed)
+            return EnvironmentField(tuple(exposed), self.sea, self.wind, self.seed)
         except ParameterError as exc:
             raise PlantError(f"{self.source}: {exc}") from None
 

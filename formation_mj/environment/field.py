@@ -75,8 +75,8 @@ class ExposedHull:
         damping = exposure.wave_damping
         if damping is None:
             if not isinstance(model.damping, LinearDamping):
-                raise ParameterError(f"{name}: its damping is a power law, so its wave loads need "
-                                     "wave_damping_surge_kg_s and wave_damping_sway_kg_s", field="environment")
+                raise ParameterError("its damping is a power law, so its wave loads need "
+                                     "wave_damping_surge_kg_s and wave_damping_sway_kg_s")
             damping = (model.damping.d11, model.damping.d22)
         return cls(name, exposure, exposure.wind.length, m.m11, m.m22, *damping)
 

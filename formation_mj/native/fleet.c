@@ -176,9 +176,9 @@ FM_VECTOR_CLONES static void wave_force(const fm_forces* f, int i, double t, dou
   double theta[WAVE_CHUNK], half[WAVE_CHUNK], cchi[WAVE_CHUNK], schi[WAVE_CHUNK];
   double st[WAVE_CHUNK], ct[WAVE_CHUNK], s_half[WAVE_CHUNK], c_half[WAVE_CHUNK];
   double term[WAVE_TERMS][WAVE_CHUNK], total[WAVE_TERMS] = {0};
-  for (int first = 0; first < f->nwave; first += WAVE_CHUNK) {
-    int count = f->nwave - first < WAVE_CHUNK ? f->nwave - first : WAVE_CHUNK;
-    int nw = f->nwave;
+  int nw = f->nwave;
+  for (int first = 0; first < nw; first += WAVE_CHUNK) {
+    int count = nw - first < WAVE_CHUNK ? nw - first : WAVE_CHUNK;
     const double *amplitude = f->wave + first, *omega = amplitude + nw;
     const double *depth_mean = f->wcomp + (long)i * 2 * nw + first, *root_amplitude = depth_mean + nw;
     wave_angles(f, first, count, t, x, y, ch, sh, L, theta, half, cchi, schi);
