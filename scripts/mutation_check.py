@@ -105,7 +105,7 @@ MUTANTS = (
     Mutant("slope-scale-squared-wrong", C, "c->slope_scale * c->slope_scale) * A)", "c->slope_scale) * A)"),
     Mutant("reference-h2-term-dropped", C, "c->theta_bar[f] += h * wb + 0.5 * h * h * wbd;",
            "c->theta_bar[f] += h * wb;"),
-    Mutant("bounded-reference-fade-derivative", C, "2.0 * vx * vx_dot * (1.0 - fade)", "2.0 * vx * vx_dot"),
+    Mutant("bounded-reference-fade-derivative", C, "2.0 * vx * vx_dot * (1.0 - fade * low / sigma2)", "2.0 * vx * vx_dot"),
     Mutant("bounded-reference-W-not-squared", C, "w2 = c->max_yaw_rate * c->max_yaw_rate;", "w2 = c->max_yaw_rate;"),
     # signs flipped
     Mutant("literal-coupling-sign", C, "- c->k2 * cross * z[2] / den;", "+ c->k2 * cross * z[2] / den;"),
